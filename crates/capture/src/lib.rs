@@ -1,0 +1,1 @@
+//! follower-capture (being written).

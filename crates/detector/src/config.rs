@@ -1,0 +1,148 @@
+//! Detector settings, with the thesis-faithful `seed` preset beside the default.
+
+use crate::error::ConfigError;
+
+/// How the frame is binarised into dark candidate pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ThresholdMode {
+    /// One global Otsu threshold (the thesis' method).
+    Otsu,
+    /// A local threshold per tile: the midpoint of the darkest and brightest pixel in the
+    /// tile's neighbourhood, where that neighbourhood has contrast (robust to shadows,
+    /// gradients and bright light sources).
+    #[default]
+    Adaptive,
+}
+
+/// How a blob's shape is judged circular.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ShapeMode {
+    /// The thesis' bounding-box aspect ratio in 0.9..1.1: the marker must face the camera.
+    BoundingBox,
+    /// The blob must fill the ellipse of its second moments and fit its bounding box, with an
+    /// axis ratio down to `min_axis_ratio`: tilted circles pass.
+    #[default]
+    Ellipse,
+}
+
+/// Detector settings. Build with [`DetectorConfig::default`] or [`DetectorConfig::seed`] and
+/// adjust fields; [`Detector::new`](crate::Detector::new) validates them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DetectorConfig {
+    /// Binarisation method.
+    pub threshold: ThresholdMode,
+    /// Shape filter.
+    pub shape: ShapeMode,
+    /// Smallest circle diameter considered, pixels (>= 2).
+    pub min_diameter_px: f64,
+    /// Largest circle diameter considered, pixels; 0 means half the image's smaller side.
+    pub max_diameter_px: f64,
+    /// Smallest minor/major axis ratio a circle may show (cos of the largest tilt), 0.2..=1.
+    pub min_axis_ratio: f64,
+    /// Adaptive mode: least grey-level difference between a neighbourhood's darkest and
+    /// brightest pixel for it to be thresholded locally (flatter areas count as bright).
+    pub min_contrast: u8,
+    /// Adaptive mode: tile side in pixels (4..=64); the neighbourhood is 3x3 tiles.
+    pub tile_size: usize,
+    /// Apply the 3x3 morphological opening that splits circles joined by blur.
+    pub opening: bool,
+    /// Accept markers seen by only two circles when the others fall outside the image.
+    pub allow_two_circles: bool,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            threshold: ThresholdMode::Adaptive,
+            shape: ShapeMode::Ellipse,
+            min_diameter_px: 3.0,
+            max_diameter_px: 0.0,
+            min_axis_ratio: 0.4,
+            min_contrast: 20,
+            tile_size: 8,
+            opening: true,
+            allow_two_circles: true,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// The thesis' pipeline: global Otsu threshold and the bounding-box ratio filter.
+    pub fn seed() -> Self {
+        Self {
+            threshold: ThresholdMode::Otsu,
+            shape: ShapeMode::BoundingBox,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every value's range, naming the first bad key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |key, problem: String| Err(ConfigError { key, problem });
+        if !(self.min_diameter_px.is_finite() && self.min_diameter_px >= 2.0) {
+            return bad(
+                "min_diameter_px",
+                format!("must be at least 2, got {}", self.min_diameter_px),
+            );
+        }
+        if !(self.max_diameter_px.is_finite() && self.max_diameter_px >= 0.0) {
+            return bad(
+                "max_diameter_px",
+                format!("must be 0 (auto) or positive, got {}", self.max_diameter_px),
+            );
+        }
+        if self.max_diameter_px != 0.0 && self.max_diameter_px < self.min_diameter_px {
+            return bad(
+                "max_diameter_px",
+                format!(
+                    "must not be below min_diameter_px ({}), got {}",
+                    self.min_diameter_px, self.max_diameter_px
+                ),
+            );
+        }
+        if !(0.2..=1.0).contains(&self.min_axis_ratio) {
+            return bad(
+                "min_axis_ratio",
+                format!("must be in 0.2..=1, got {}", self.min_axis_ratio),
+            );
+        }
+        if !(4..=64).contains(&self.tile_size) {
+            return bad(
+                "tile_size",
+                format!("must be in 4..=64, got {}", self.tile_size),
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_bad_values_name_their_key() {
+        assert!(DetectorConfig::default().validate().is_ok());
+        assert!(DetectorConfig::seed().validate().is_ok());
+        let c = DetectorConfig {
+            min_axis_ratio: 1.5,
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().key, "min_axis_ratio");
+        let c = DetectorConfig {
+            min_diameter_px: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().key, "min_diameter_px");
+        let c = DetectorConfig {
+            max_diameter_px: 2.5,
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().key, "max_diameter_px");
+        let c = DetectorConfig {
+            tile_size: 2,
+            ..Default::default()
+        };
+        assert_eq!(c.validate().unwrap_err().key, "tile_size");
+    }
+}

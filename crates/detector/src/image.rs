@@ -1,0 +1,146 @@
+//! Borrowed 8-bit grayscale images: the detector's only input type.
+
+use crate::error::ImageError;
+
+/// A borrowed, row-major, 8-bit grayscale image.
+///
+/// `stride` is the distance in bytes between the starts of two rows (at least `width`), so a
+/// padded camera buffer (a Y plane with stride padding) can be viewed without a copy.
+///
+/// ```
+/// use follower_detector::GrayView;
+/// let px = [0u8, 1, 2, 3, 4, 5];
+/// let img = GrayView::new(&px, 3, 2).unwrap();
+/// assert_eq!(img.get(2, 1), 5);
+/// assert_eq!(img.row(1), &[3, 4, 5]);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct GrayView<'a> {
+    data: &'a [u8],
+    width: usize,
+    height: usize,
+    stride: usize,
+}
+
+impl<'a> GrayView<'a> {
+    /// Views `data` as a tightly packed `width` x `height` image.
+    pub fn new(data: &'a [u8], width: usize, height: usize) -> Result<Self, ImageError> {
+        Self::with_stride(data, width, height, width)
+    }
+
+    /// Views `data` as a `width` x `height` image whose rows start `stride` bytes apart.
+    pub fn with_stride(
+        data: &'a [u8],
+        width: usize,
+        height: usize,
+        stride: usize,
+    ) -> Result<Self, ImageError> {
+        if stride < width {
+            return Err(ImageError::StrideTooSmall { width, stride });
+        }
+        let needed = if height == 0 {
+            0
+        } else {
+            stride
+                .checked_mul(height - 1)
+                .and_then(|n| n.checked_add(width))
+                .ok_or(ImageError::TooLarge { width, height })?
+        };
+        if data.len() < needed {
+            return Err(ImageError::BufferTooSmall {
+                needed,
+                got: data.len(),
+            });
+        }
+        Ok(Self {
+            data,
+            width,
+            height,
+            stride,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Bytes between the starts of two rows.
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Row `y` (exactly `width` pixels). Panics if `y >= height`.
+    #[inline]
+    pub fn row(&self, y: usize) -> &'a [u8] {
+        let start = y * self.stride;
+        &self.data[start..start + self.width]
+    }
+
+    /// The pixel at (`x`, `y`). Panics if out of bounds.
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> u8 {
+        self.row(y)[x]
+    }
+
+    /// Bilinearly interpolated intensity at a sub-pixel position (pixel centres at integer
+    /// coordinates), or `None` outside the image.
+    #[inline]
+    pub fn sample(&self, x: f64, y: f64) -> Option<f64> {
+        if !(x >= 0.0 && y >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        if x0 + 1 >= self.width || y0 + 1 >= self.height {
+            // Allow the last row/column exactly.
+            if x0 < self.width && y0 < self.height && x.fract() == 0.0 && y.fract() == 0.0 {
+                return Some(f64::from(self.get(x0, y0)));
+            }
+            return None;
+        }
+        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+        let r0 = self.row(y0);
+        let r1 = self.row(y0 + 1);
+        let a = f64::from(r0[x0]) * (1.0 - fx) + f64::from(r0[x0 + 1]) * fx;
+        let b = f64::from(r1[x0]) * (1.0 - fx) + f64::from(r1[x0 + 1]) * fx;
+        Some(a * (1.0 - fy) + b * fy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_short_buffers_and_bad_strides() {
+        assert!(matches!(
+            GrayView::new(&[0; 5], 3, 2),
+            Err(ImageError::BufferTooSmall { needed: 6, got: 5 })
+        ));
+        assert!(matches!(
+            GrayView::with_stride(&[0; 8], 3, 2, 2),
+            Err(ImageError::StrideTooSmall { .. })
+        ));
+        // A padded last row may be omitted.
+        assert!(GrayView::with_stride(&[0; 7], 3, 2, 4).is_ok());
+        assert!(GrayView::new(&[], 0, 0).is_ok());
+        assert!(GrayView::new(&[], 5, 0).is_ok());
+    }
+
+    #[test]
+    fn bilinear_sampling() {
+        let px = [0u8, 100, 200, 100];
+        let img = GrayView::new(&px, 2, 2).unwrap();
+        assert_eq!(img.sample(0.5, 0.0), Some(50.0));
+        assert_eq!(img.sample(0.5, 0.5), Some(100.0));
+        assert_eq!(img.sample(1.0, 1.0), Some(100.0));
+        assert_eq!(img.sample(1.5, 0.0), None);
+        assert_eq!(img.sample(-0.1, 0.0), None);
+        assert_eq!(img.sample(f64::NAN, 0.0), None);
+    }
+}

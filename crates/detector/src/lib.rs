@@ -1,0 +1,141 @@
+//! # follower-detector
+//!
+//! Finds the four-circle marker of `follower` in an 8-bit grayscale frame. Pure and
+//! synchronous: no I/O, no threads, and no allocation per frame once warm (every buffer lives
+//! in the [`Detector`] and is reused).
+//!
+//! The pipeline, one module per stage:
+//!
+//! 1. [`threshold`]: dark pixels by a global Otsu threshold (the thesis' `seed` mode) or by a
+//!    local per-tile threshold (default), packed one bit per pixel;
+//! 2. [`morphology`]: 3x3 opening on the bit rows, which splits circles joined by blur;
+//! 3. [`label`]: 8-connected components over pixel runs, accumulating each blob's area,
+//!    bounding box and first and second moments in the same pass;
+//! 4. [`filter`]: size, shape (bounding-box ratio or moment ellipse), black-circle and
+//!    white-surround tests, and sub-pixel refinement of each candidate on the grey levels;
+//! 5. [`recognize`]: pair hypotheses from design.md's pair table, prediction of the other
+//!    circles through the fitted map, verification, chirality, role assignment.
+//!
+//! ```
+//! use follower_detector::{Detector, DetectorConfig, GrayView};
+//! let mut detector = Detector::new(DetectorConfig::default()).unwrap();
+//! let blank = vec![200u8; 64 * 48];
+//! let frame = GrayView::new(&blank, 64, 48).unwrap();
+//! assert!(detector.detect(&frame).is_none());
+//! ```
+
+pub mod config;
+pub mod detection;
+pub mod error;
+pub mod filter;
+pub mod geometry;
+pub mod image;
+pub mod label;
+pub mod marker;
+pub mod morphology;
+pub mod pinhole;
+pub mod recognize;
+pub mod threshold;
+
+pub use config::{DetectorConfig, ShapeMode, ThresholdMode};
+pub use detection::{CircleObservation, Detection, Fit};
+pub use error::{ConfigError, ImageError};
+pub use image::GrayView;
+pub use marker::Role;
+pub use pinhole::{range_bearing, Intrinsics, RangeBearing};
+
+use filter::{Candidate, CandidateFilter};
+use label::Labeler;
+use recognize::Recognizer;
+use threshold::BitImage;
+
+/// Counts from the last frame, for diagnostics and benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    /// The global threshold used (Otsu mode) or the mean local threshold (adaptive mode).
+    pub threshold: u8,
+    /// Runs of dark pixels after the opening.
+    pub runs: usize,
+    /// Connected components found.
+    pub blobs: usize,
+    /// Blobs that passed every candidate filter.
+    pub candidates: usize,
+}
+
+/// The marker detector. Create once, call [`Detector::detect`] per frame: its buffers grow to
+/// the largest frame seen and are then reused.
+#[derive(Debug)]
+pub struct Detector {
+    config: DetectorConfig,
+    thresholder: threshold::Thresholder,
+    bits: BitImage,
+    opened: BitImage,
+    labeler: Labeler,
+    filter: CandidateFilter,
+    candidates: Vec<Candidate>,
+    recognizer: Recognizer,
+    stats: FrameStats,
+}
+
+impl Detector {
+    /// A detector with validated settings.
+    pub fn new(config: DetectorConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            thresholder: threshold::Thresholder::default(),
+            bits: BitImage::default(),
+            opened: BitImage::default(),
+            labeler: Labeler::default(),
+            filter: CandidateFilter::new(&config),
+            candidates: Vec::new(),
+            recognizer: Recognizer::default(),
+            stats: FrameStats::default(),
+        })
+    }
+
+    /// The settings in use.
+    pub fn config(&self) -> &DetectorConfig {
+        &self.config
+    }
+
+    /// Counts from the last call to [`Detector::detect`].
+    pub fn stats(&self) -> FrameStats {
+        self.stats
+    }
+
+    /// The circle candidates of the last frame (after every filter).
+    pub fn candidates(&self) -> &[Candidate] {
+        &self.candidates
+    }
+
+    /// Finds the marker in `frame`, or `None`. Never panics, whatever the size or content.
+    pub fn detect(&mut self, frame: &GrayView<'_>) -> Option<Detection> {
+        self.stats = FrameStats::default();
+        self.candidates.clear();
+        if frame.width() < 8 || frame.height() < 8 {
+            return None;
+        }
+        self.stats.threshold = self
+            .thresholder
+            .binarize(frame, &self.config, &mut self.bits);
+        let bits = if self.config.opening {
+            morphology::open3x3(&self.bits, &mut self.opened);
+            &self.opened
+        } else {
+            &self.bits
+        };
+        self.labeler.label(bits);
+        self.stats.runs = self.labeler.run_count();
+        self.stats.blobs = self.labeler.blobs().len();
+        self.filter.select(
+            frame,
+            self.labeler.blobs(),
+            &self.thresholder,
+            &mut self.candidates,
+        );
+        self.stats.candidates = self.candidates.len();
+        self.recognizer
+            .recognize(frame, &self.candidates, &self.config)
+    }
+}

@@ -1,0 +1,1 @@
+//! follower-motor (being written).
