@@ -1,23 +1,269 @@
-//! Filters (stub).
-use crate::{label::Blob, threshold::Thresholder, DetectorConfig, GrayView};
-/// Candidate.
-#[derive(Debug, Clone, Copy)]
-pub struct Candidate {}
-/// Filter.
-#[derive(Debug)]
-pub struct CandidateFilter {}
+//! Candidate filters: which connected components may be one of the marker's black circles,
+//! and where exactly each one is.
+//!
+//! Cheap tests first, on the component's moment sums alone: size bounds, not cut by the image
+//! edge, the shape test (the thesis' bounding-box ratio, or by default the moment ellipse's
+//! fill ratio, axis ratio and predicted bounding box). Then two tests on the grey levels: the
+//! black-circle test (the mean of five samples inside is dark) and the white-surround test (a
+//! ring of samples just outside is bright). Survivors are refined on the grey levels around
+//! them: the centre becomes the darkness-weighted centroid (sub-pixel, and unbiased by blur),
+//! and the ellipse is re-measured at the midpoint between the circle's own ink and paper
+//! levels (a per-candidate threshold, as WhyCon does), independent of the frame's threshold.
+
+use crate::geometry::{eig_sym2, Sym2};
+use crate::label::Blob;
+use crate::{DetectorConfig, GrayView, ShapeMode};
+use std::f64::consts::PI;
+
+/// A blob that passed every filter: a probable black circle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// Sub-pixel centre (darkness-weighted centroid).
+    pub center: [f64; 2],
+    /// Covariance (xx, yy, xy) of the circle's elliptical image; a disc of diameter `D` has
+    /// `D^2 / 16` on the diagonal.
+    pub cov: Sym2,
+    /// Area of the circle's image in pixels (at the midpoint threshold).
+    pub area: f64,
+    /// Full major axis, pixels.
+    pub major: f64,
+    /// Full minor axis, pixels.
+    pub minor: f64,
+    /// Major axis angle, radians.
+    pub angle: f64,
+    /// Ink level (mean of the inner samples).
+    pub ink: f64,
+    /// Paper level (median of the surround ring).
+    pub paper: f64,
+}
+
+impl Candidate {
+    /// Equivalent diameter `sqrt(major * minor)`.
+    pub fn diameter(&self) -> f64 {
+        (self.major * self.minor).sqrt()
+    }
+}
+
+/// Number of samples on the surround ring.
+const RING: usize = 16;
+
+/// The candidate filter; holds precomputed bounds.
+#[derive(Clone, Debug)]
+pub struct CandidateFilter {
+    cfg: DetectorConfig,
+    /// Unit circle directions for the ring.
+    dirs: [[f64; 2]; RING],
+}
+
 impl CandidateFilter {
-    /// New.
-    pub fn new(_c: &DetectorConfig) -> Self {
-        Self {}
+    /// A filter for `cfg`.
+    pub fn new(cfg: &DetectorConfig) -> Self {
+        let mut dirs = [[0.0; 2]; RING];
+        for (i, d) in dirs.iter_mut().enumerate() {
+            let a = 2.0 * PI * i as f64 / RING as f64;
+            *d = [a.cos(), a.sin()];
+        }
+        Self { cfg: *cfg, dirs }
     }
-    /// Select.
+
+    /// The largest circle diameter considered in a frame of this size.
+    pub fn max_diameter(&self, width: usize, height: usize) -> f64 {
+        if self.cfg.max_diameter_px > 0.0 {
+            self.cfg.max_diameter_px
+        } else {
+            0.5 * width.min(height) as f64
+        }
+    }
+
+    /// Appends to `out` the candidates among `blobs` (found in `img`). `global_threshold` is
+    /// the Otsu threshold in `Otsu` mode (the black-circle test compares with it), else unused.
     pub fn select(
-        &mut self,
-        _f: &GrayView<'_>,
-        _b: &[Blob],
-        _t: &Thresholder,
-        _out: &mut Vec<Candidate>,
+        &self,
+        img: &GrayView<'_>,
+        blobs: &[Blob],
+        global_threshold: Option<u8>,
+        out: &mut Vec<Candidate>,
     ) {
+        let (w, h) = (img.width() as u32, img.height() as u32);
+        let dmin = self.cfg.min_diameter_px;
+        let dmax = self.max_diameter(img.width(), img.height());
+        // Opening erodes small discs a little: allow half the nominal minimum area.
+        let min_area = (0.5 * PI / 4.0 * dmin * dmin).max(4.0);
+        let max_area = PI / 4.0 * dmax * dmax;
+        for b in blobs {
+            let area = b.area as f64;
+            if area < min_area || area > max_area {
+                continue;
+            }
+            if b.x_min == 0 || b.y_min == 0 || b.x_max + 1 >= w || b.y_max + 1 >= h {
+                continue; // cut by the image edge: its moments are not a circle's
+            }
+            let Some(shape) = self.shape_ok(b) else {
+                continue;
+            };
+            if let Some(c) = self.grey_tests(img, b, shape, global_threshold) {
+                out.push(c);
+            }
+        }
     }
+
+    /// The shape test; returns the moment ellipse (semi-axes a >= b, angle) if it passes.
+    fn shape_ok(&self, b: &Blob) -> Option<(f64, f64, f64)> {
+        let cov = b.covariance();
+        let (l1, l2, angle) = eig_sym2(cov);
+        if !(l2 > 0.0) {
+            return None;
+        }
+        let (a, bb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
+        let area = b.area as f64;
+        let (bw, bh) = (f64::from(b.width()), f64::from(b.height()));
+        // Pixelisation makes small blobs look less round: loosen by about a pixel.
+        let slack = 1.0 / a.max(1.0);
+        match self.cfg.shape {
+            ShapeMode::BoundingBox => {
+                let r = bw / bh;
+                if !((0.9..=1.1).contains(&r) || (bw - bh).abs() <= 1.0) {
+                    return None;
+                }
+            }
+            ShapeMode::Ellipse => {
+                if bb / a < self.cfg.min_axis_ratio - slack {
+                    return None;
+                }
+                let fill = area / (PI * a * bb);
+                let tol = 0.1 + 0.6 * slack;
+                if !(1.0 - tol..=1.0 + tol).contains(&fill) {
+                    return None;
+                }
+                // The ellipse's own bounding box must match the blob's.
+                let (c, s) = (angle.cos(), angle.sin());
+                let hx = 2.0 * (a * a * c * c + bb * bb * s * s).sqrt();
+                let hy = 2.0 * (a * a * s * s + bb * bb * c * c).sqrt();
+                let tol = 0.12 * 1.0 + 1.5 / a.max(1.0);
+                if (bw / hx - 1.0).abs() > tol || (bh / hy - 1.0).abs() > tol {
+                    return None;
+                }
+            }
+        }
+        Some((a, bb, angle))
+    }
+
+    /// Black-circle and white-surround tests, then sub-pixel refinement.
+    fn grey_tests(
+        &self,
+        img: &GrayView<'_>,
+        b: &Blob,
+        (a, bb, angle): (f64, f64, f64),
+        global_threshold: Option<u8>,
+    ) -> Option<Candidate> {
+        let c = b.centroid();
+        let (u, v) = ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]);
+        let at = |s: f64, t: f64| [c[0] + s * u[0] + t * v[0], c[1] + s * u[1] + t * v[1]];
+        // Black-circle test: mean of five samples inside.
+        let mut ink = 0.0;
+        for (s, t) in [(0.0, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.0, 0.4), (0.0, -0.4)] {
+            let p = at(s * a, t * bb);
+            ink += img.sample(p[0], p[1])? / 5.0;
+        }
+        // White-surround ring just outside the ellipse.
+        let mut ring = [0.0; RING];
+        let (ra, rb) = (1.35 * a + 0.8, 1.35 * bb + 0.8);
+        for (r, d) in ring.iter_mut().zip(&self.dirs) {
+            let p = at(ra * d[0], rb * d[1]);
+            *r = img.sample(p[0], p[1])?;
+        }
+        ring.sort_unstable_by(f64::total_cmp);
+        let paper = 0.5 * (ring[RING / 2 - 1] + ring[RING / 2]);
+        let contrast = paper - ink;
+        if contrast < 0.75 * f64::from(self.cfg.min_contrast) {
+            return None;
+        }
+        if let Some(t) = global_threshold {
+            if ink > f64::from(t) {
+                return None;
+            }
+        }
+        let mid = ink + 0.5 * contrast;
+        // At least 3/4 of the ring must be brighter than the midpoint.
+        if ring[RING / 4] < mid {
+            return None;
+        }
+        refine(img, c, (a, bb, angle), ink, paper)
+    }
+}
+
+/// Re-measures a circle around `c` on the grey levels: darkness-weighted centroid, and the
+/// ellipse of the pixels darker than the midpoint of `ink` and `paper`, within an elliptical
+/// window 1.5 times the blob's ellipse (plus a pixel).
+pub fn refine(
+    img: &GrayView<'_>,
+    c: [f64; 2],
+    (a, b, angle): (f64, f64, f64),
+    ink: f64,
+    paper: f64,
+) -> Option<Candidate> {
+    let contrast = paper - ink;
+    if !(contrast > 0.0) {
+        return None;
+    }
+    let (wa, wb) = (1.5 * a + 1.0, 1.5 * b + 1.0);
+    let (cs, sn) = (angle.cos(), angle.sin());
+    let ext = wa; // wa >= wb
+    let x0 = (c[0] - ext).floor().max(0.0) as usize;
+    let y0 = (c[1] - ext).floor().max(0.0) as usize;
+    let x1 = ((c[0] + ext).ceil() as usize).min(img.width().saturating_sub(1));
+    let y1 = ((c[1] + ext).ceil() as usize).min(img.height().saturating_sub(1));
+    let (inv_a2, inv_b2) = (1.0 / (wa * wa), 1.0 / (wb * wb));
+    let inv_contrast = 1.0 / contrast;
+    let mid = ink + 0.5 * contrast;
+    let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
+    let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for y in y0..=y1 {
+        let row = img.row(y);
+        let dy = y as f64 - c[1];
+        for (x, &p) in row.iter().enumerate().take(x1 + 1).skip(x0) {
+            let dx = x as f64 - c[0];
+            let (s, t) = (dx * cs + dy * sn, -dx * sn + dy * cs);
+            if s * s * inv_a2 + t * t * inv_b2 > 1.0 {
+                continue;
+            }
+            let i = f64::from(p);
+            let wgt = ((paper - i) * inv_contrast).clamp(0.0, 1.0);
+            sw += wgt;
+            swx += wgt * dx;
+            swy += wgt * dy;
+            if i < mid {
+                n += 1.0;
+                sx += dx;
+                sy += dy;
+                sxx += dx * dx;
+                syy += dy * dy;
+                sxy += dx * dy;
+            }
+        }
+    }
+    if n < 3.0 || sw <= 0.0 {
+        return None;
+    }
+    let (mx, my) = (sx / n, sy / n);
+    let cov = [
+        sxx / n - mx * mx + 1.0 / 12.0,
+        syy / n - my * my + 1.0 / 12.0,
+        sxy / n - mx * my,
+    ];
+    let (l1, l2, ang) = eig_sym2(cov);
+    if !(l2 > 0.0) {
+        return None;
+    }
+    let center = [c[0] + swx / sw, c[1] + swy / sw];
+    Some(Candidate {
+        center,
+        cov,
+        area: n,
+        major: 4.0 * l1.sqrt(),
+        minor: 4.0 * l2.sqrt(),
+        angle: ang,
+        ink,
+        paper,
+    })
 }

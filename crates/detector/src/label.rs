@@ -1,22 +1,377 @@
-//! Labeling (stub).
+//! 8-connected component labelling over runs of dark pixels, with each component's area,
+//! bounding box and first and second moments accumulated in the same pass.
+//!
+//! Each row's dark pixels are read as runs straight from the bit words (`trailing_zeros`),
+//! runs of adjacent rows that touch (8-connectivity: overlapping or diagonal) are joined in a
+//! union-find forest, and each run's moment sums (closed forms over the run) are added into
+//! its component. A component's ellipse (centre, axes, orientation) then follows from its
+//! sums without another pass over the image.
+//!
+//! ```
+//! use follower_detector::label::Labeler;
+//! use follower_detector::threshold::BitImage;
+//! let mut img = BitImage::default();
+//! img.reset(10, 6);
+//! for y in 1..4 { for x in 1..4 { img.set(x, y); } } // a 3x3 square
+//! img.set(4, 4); // touches it diagonally: same component
+//! img.set(8, 1); // a separate pixel
+//! let mut l = Labeler::default();
+//! l.label(&img);
+//! assert_eq!(l.blobs().len(), 2);
+//! let big = l.blobs().iter().find(|b| b.area == 10).unwrap();
+//! assert_eq!((big.x_min, big.x_max, big.y_min, big.y_max), (1, 4, 1, 4));
+//! ```
+
 use crate::threshold::BitImage;
-/// Blob.
-#[derive(Debug, Clone, Copy)]
-pub struct Blob {}
-/// Labeler.
-#[derive(Debug, Default)]
-pub struct Labeler {
-    blobs: Vec<Blob>,
+
+/// One run of dark pixels: row `y`, columns `x0..=x1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Run {
+    /// Row.
+    pub y: u32,
+    /// First column.
+    pub x0: u32,
+    /// Last column (inclusive).
+    pub x1: u32,
 }
-impl Labeler {
-    /// Label.
-    pub fn label(&mut self, _b: &BitImage) {}
-    /// Runs.
-    pub fn run_count(&self) -> usize {
-        0
+
+/// A connected component and its moment sums (pixel centres at integer coordinates).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Blob {
+    /// Number of pixels.
+    pub area: u64,
+    /// Sum of x.
+    pub sx: i64,
+    /// Sum of y.
+    pub sy: i64,
+    /// Sum of x^2.
+    pub sxx: i64,
+    /// Sum of y^2.
+    pub syy: i64,
+    /// Sum of x*y.
+    pub sxy: i64,
+    /// Leftmost column.
+    pub x_min: u32,
+    /// Rightmost column.
+    pub x_max: u32,
+    /// Top row.
+    pub y_min: u32,
+    /// Bottom row.
+    pub y_max: u32,
+}
+
+impl Blob {
+    /// Centroid.
+    pub fn centroid(&self) -> [f64; 2] {
+        let n = self.area as f64;
+        [self.sx as f64 / n, self.sy as f64 / n]
     }
-    /// Blobs.
+
+    /// Covariance (xx, yy, xy) of the pixel set, each pixel a unit square (hence the 1/12).
+    pub fn covariance(&self) -> [f64; 3] {
+        let n = self.area as f64;
+        let [mx, my] = self.centroid();
+        [
+            self.sxx as f64 / n - mx * mx + 1.0 / 12.0,
+            self.syy as f64 / n - my * my + 1.0 / 12.0,
+            self.sxy as f64 / n - mx * my,
+        ]
+    }
+
+    /// Bounding-box width in pixels.
+    pub fn width(&self) -> u32 {
+        self.x_max - self.x_min + 1
+    }
+
+    /// Bounding-box height in pixels.
+    pub fn height(&self) -> u32 {
+        self.y_max - self.y_min + 1
+    }
+
+    fn add_run(&mut self, r: &Run) {
+        let (x0, x1, y) = (i64::from(r.x0), i64::from(r.x1), i64::from(r.y));
+        let n = x1 - x0 + 1;
+        let sx = (x0 + x1) * n / 2;
+        let s2 = |k: i64| k * (k + 1) * (2 * k + 1) / 6;
+        let sxx = s2(x1) - s2(x0 - 1);
+        if self.area == 0 {
+            self.x_min = r.x0;
+            self.x_max = r.x1;
+            self.y_min = r.y;
+            self.y_max = r.y;
+        } else {
+            self.x_min = self.x_min.min(r.x0);
+            self.x_max = self.x_max.max(r.x1);
+            self.y_min = self.y_min.min(r.y);
+            self.y_max = self.y_max.max(r.y);
+        }
+        self.area += n as u64;
+        self.sx += sx;
+        self.sy += n * y;
+        self.sxx += sxx;
+        self.syy += n * y * y;
+        self.sxy += sx * y;
+    }
+}
+
+/// Labels binary images; holds its run, forest and blob buffers between frames.
+#[derive(Clone, Debug, Default)]
+pub struct Labeler {
+    runs: Vec<Run>,
+    parent: Vec<u32>,
+    blob_of: Vec<u32>,
+    blobs: Vec<Blob>,
+    /// Components larger than this many pixels are dropped (0 = keep all).
+    max_area: u64,
+}
+
+impl Labeler {
+    /// Drops components of more than `max_area` pixels from the output (0 keeps all). They
+    /// are still labelled, so they cannot be split into smaller false components.
+    pub fn set_max_area(&mut self, max_area: u64) {
+        self.max_area = max_area;
+    }
+
+    /// Number of runs in the last image.
+    pub fn run_count(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// The components of the last image, in order of their first run (top to bottom).
     pub fn blobs(&self) -> &[Blob] {
         &self.blobs
+    }
+
+    fn find(&mut self, mut i: u32) -> u32 {
+        // Path halving.
+        while self.parent[i as usize] != i {
+            let p = self.parent[i as usize];
+            let gp = self.parent[p as usize];
+            self.parent[i as usize] = gp;
+            i = gp;
+        }
+        i
+    }
+
+    fn union(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            // The older run (smaller index) stays the root: components keep their first run.
+            let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+            self.parent[hi as usize] = lo;
+        }
+    }
+
+    /// Labels `img`'s set pixels into 8-connected components.
+    pub fn label(&mut self, img: &BitImage) {
+        self.runs.clear();
+        self.parent.clear();
+        self.blobs.clear();
+        let mut prev = 0..0;
+        for y in 0..img.height() {
+            let start = self.runs.len();
+            extract_runs(img.row(y), y as u32, &mut self.runs);
+            let cur = start..self.runs.len();
+            for i in cur.clone() {
+                self.parent.push(i as u32);
+            }
+            // Join runs of this row with the touching runs of the previous one.
+            let (mut a, mut b) = (prev.start, cur.start);
+            while a < prev.end && b < cur.end {
+                let (ra, rb) = (self.runs[a], self.runs[b]);
+                if ra.x1 + 1 < rb.x0 {
+                    a += 1;
+                } else if rb.x1 + 1 < ra.x0 {
+                    b += 1;
+                } else {
+                    self.union(a as u32, b as u32);
+                    if ra.x1 < rb.x1 {
+                        a += 1;
+                    } else {
+                        b += 1;
+                    }
+                }
+            }
+            prev = cur;
+        }
+        // Accumulate each run into its root's component.
+        self.blob_of.clear();
+        self.blob_of.resize(self.runs.len(), u32::MAX);
+        for i in 0..self.runs.len() {
+            let root = self.find(i as u32) as usize;
+            let mut slot = self.blob_of[root];
+            if slot == u32::MAX {
+                slot = self.blobs.len() as u32;
+                self.blob_of[root] = slot;
+                self.blobs.push(Blob::default());
+            }
+            let run = self.runs[i];
+            self.blobs[slot as usize].add_run(&run);
+        }
+        if self.max_area > 0 {
+            let max = self.max_area;
+            self.blobs.retain(|b| b.area <= max);
+        }
+    }
+}
+
+/// Appends the runs of set bits of one bit row.
+pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
+    let mut open: Option<u32> = None;
+    for (k, &word) in row.iter().enumerate() {
+        let base = (k * 64) as u32;
+        let mut w = word;
+        let mut pos = 0u32; // bits of `word` below `pos` are consumed
+        loop {
+            match open {
+                None => {
+                    if w == 0 {
+                        break;
+                    }
+                    let s = w.trailing_zeros();
+                    open = Some(base + s);
+                    pos = s;
+                    // Clear everything below `s`, then look for the run's end.
+                    w = !0u64 << s & word;
+                }
+                Some(x0) => {
+                    // Zeros of `word` at or above `pos`.
+                    let zeros = !word & (!0u64).checked_shl(pos).unwrap_or(0);
+                    if zeros == 0 {
+                        break; // the run continues into the next word
+                    }
+                    let e = zeros.trailing_zeros();
+                    out.push(Run {
+                        y,
+                        x0,
+                        x1: base + e - 1,
+                    });
+                    open = None;
+                    pos = e;
+                    w = word & (!0u64).checked_shl(e).unwrap_or(0);
+                }
+            }
+        }
+    }
+    if let Some(x0) = open {
+        // Bits past the width are zero, so a run open at the end ends at the last bit.
+        let last = (row.len() * 64) as u32 - 1;
+        out.push(Run { y, x0, x1: last });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn runs_reference(row: &[bool], y: u32) -> Vec<Run> {
+        let mut out = Vec::new();
+        let mut x = 0;
+        while x < row.len() {
+            if row[x] {
+                let s = x;
+                while x < row.len() && row[x] {
+                    x += 1;
+                }
+                out.push(Run {
+                    y,
+                    x0: s as u32,
+                    x1: x as u32 - 1,
+                });
+            } else {
+                x += 1;
+            }
+        }
+        out
+    }
+
+    /// Flood-fill reference labelling: component areas and bounding boxes, sorted.
+    fn components_reference(img: &BitImage) -> Vec<(u64, u32, u32, u32, u32)> {
+        let (w, h) = (img.width(), img.height());
+        let mut seen = vec![false; w * h];
+        let mut out = Vec::new();
+        for sy in 0..h {
+            for sx in 0..w {
+                if !img.get(sx, sy) || seen[sy * w + sx] {
+                    continue;
+                }
+                let mut stack = vec![(sx, sy)];
+                seen[sy * w + sx] = true;
+                let (mut n, mut x0, mut x1, mut y0, mut y1) = (0u64, sx, sx, sy, sy);
+                while let Some((x, y)) = stack.pop() {
+                    n += 1;
+                    x0 = x0.min(x);
+                    x1 = x1.max(x);
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                    for dy in -1i64..=1 {
+                        for dx in -1i64..=1 {
+                            let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                            if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                                let (nx, ny) = (nx as usize, ny as usize);
+                                if img.get(nx, ny) && !seen[ny * w + nx] {
+                                    seen[ny * w + nx] = true;
+                                    stack.push((nx, ny));
+                                }
+                            }
+                        }
+                    }
+                }
+                out.push((n, x0 as u32, x1 as u32, y0 as u32, y1 as u32));
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 96, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
+        #[test]
+        fn runs_match_reference(bits in proptest::collection::vec(any::<bool>(), 1..300)) {
+            let mut img = BitImage::default();
+            img.reset(bits.len(), 1);
+            for (x, &b) in bits.iter().enumerate() { if b { img.set(x, 0); } }
+            let mut got = Vec::new();
+            extract_runs(img.row(0), 0, &mut got);
+            prop_assert_eq!(got, runs_reference(&bits, 0));
+        }
+
+        #[test]
+        fn components_match_flood_fill(w in 1usize..140, h in 1usize..14, density in 0.1f64..0.7, seed in any::<u64>()) {
+            let mut img = BitImage::default();
+            img.reset(w, h);
+            let mut s = seed | 1;
+            for y in 0..h { for x in 0..w {
+                s ^= s << 13; s ^= s >> 7; s ^= s << 17;
+                if (s % 1000) as f64 / 1000.0 < density { img.set(x, y); }
+            }}
+            let mut l = Labeler::default();
+            l.label(&img);
+            let mut got: Vec<_> = l.blobs().iter().map(|b| (b.area, b.x_min, b.x_max, b.y_min, b.y_max)).collect();
+            got.sort_unstable();
+            prop_assert_eq!(got, components_reference(&img));
+        }
+    }
+
+    #[test]
+    fn moments_of_a_rectangle() {
+        let mut img = BitImage::default();
+        img.reset(100, 50);
+        for y in 10..20 {
+            for x in 60..90 {
+                img.set(x, y);
+            }
+        }
+        let mut l = Labeler::default();
+        l.label(&img);
+        let b = l.blobs()[0];
+        assert_eq!(b.area, 300);
+        assert_eq!(b.centroid(), [74.5, 14.5]);
+        let [cxx, cyy, cxy] = b.covariance();
+        // A w x h rectangle of unit pixels has variance w^2/12 along x.
+        assert!((cxx - 900.0 / 12.0).abs() < 1e-9);
+        assert!((cyy - 100.0 / 12.0).abs() < 1e-9);
+        assert!(cxy.abs() < 1e-9);
     }
 }

@@ -70,6 +70,7 @@ pub struct Detector {
     thresholder: threshold::Thresholder,
     bits: BitImage,
     opened: BitImage,
+    open_buf: morphology::OpenBuffers,
     labeler: Labeler,
     filter: CandidateFilter,
     candidates: Vec<Candidate>,
@@ -86,6 +87,7 @@ impl Detector {
             thresholder: threshold::Thresholder::default(),
             bits: BitImage::default(),
             opened: BitImage::default(),
+            open_buf: morphology::OpenBuffers::default(),
             labeler: Labeler::default(),
             filter: CandidateFilter::new(&config),
             candidates: Vec::new(),
@@ -120,7 +122,7 @@ impl Detector {
             .thresholder
             .binarize(frame, &self.config, &mut self.bits);
         let bits = if self.config.opening {
-            morphology::open3x3(&self.bits, &mut self.opened);
+            morphology::open3x3_with(&self.bits, &mut self.opened, &mut self.open_buf);
             &self.opened
         } else {
             &self.bits
@@ -128,12 +130,12 @@ impl Detector {
         self.labeler.label(bits);
         self.stats.runs = self.labeler.run_count();
         self.stats.blobs = self.labeler.blobs().len();
-        self.filter.select(
-            frame,
-            self.labeler.blobs(),
-            &self.thresholder,
-            &mut self.candidates,
-        );
+        let global = match self.config.threshold {
+            ThresholdMode::Otsu => Some(self.stats.threshold),
+            ThresholdMode::Adaptive => None,
+        };
+        self.filter
+            .select(frame, self.labeler.blobs(), global, &mut self.candidates);
         self.stats.candidates = self.candidates.len();
         self.recognizer
             .recognize(frame, &self.candidates, &self.config)

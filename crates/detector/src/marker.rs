@@ -10,7 +10,7 @@
 //! assert_eq!(Role::TL.diameter(), 3.0);
 //! assert_eq!(Role::BR.center(), [6.0, 6.0]);
 //! // The default 96 mm print has a 12 mm unit, so TL is 36 mm across.
-//! assert_eq!(0.096 / MARKER_SIDE_UNITS * Role::TL.diameter(), 0.036);
+//! assert!((0.096 / MARKER_SIDE_UNITS * Role::TL.diameter() - 0.036).abs() < 1e-12);
 //! ```
 
 /// Side of the white square, in marker units.

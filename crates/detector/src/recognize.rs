@@ -1,16 +1,416 @@
-//! Recognition (stub).
-use crate::{filter::Candidate, Detection, DetectorConfig, GrayView};
-/// Recognizer.
-#[derive(Debug, Default)]
-pub struct Recognizer {}
+//! Marker recognition: from circle candidates to an identified, verified marker.
+//!
+//! One "hypothesis, predict, verify" mechanism serves two, three and four circles:
+//!
+//! 1. **Pair test.** For two candidates, the ratio of their sizes (square root of the area
+//!    ratio, which any affine view keeps) and their distance measured in the larger circle's
+//!    own frame (the vector between them whitened by that circle's ellipse, so tilt and
+//!    rotation cancel) are compared with design.md's pair table.
+//! 2. **Hypothesis.** A matching pair with its roles fixes an affine map from marker units to
+//!    the image: the larger circle's ellipse gives the map up to a rotation, the pair's
+//!    direction gives the rotation. The map is a proper rotation times a stretch, so its
+//!    orientation is the marker's: a mirrored marker cannot fit (the chirality check).
+//! 3. **Prediction.** The other circles' positions and sizes follow; candidates there are
+//!    taken, the map is refitted (least-squares affine from three, exact homography from
+//!    four), and predictions repeat.
+//! 4. **Verification.** Every circle the map puts fully inside the image must be there: a
+//!    missed one is re-measured on the grey levels at its predicted place, and a white one
+//!    rejects the hypothesis. All circles' sizes must agree with one scale; the marker's
+//!    paper points must be bright; only the image edge may hide circles.
+
+use crate::detection::{CircleObservation, Detection, Fit};
+use crate::filter::{refine, Candidate};
+use crate::geometry::{
+    apply_h, fit_affine, fit_homography4, jacobian_h, mul2, norm, sub, sym2_pow, Affine,
+};
+use crate::marker::{Role, PAIRS, PAPER_POINTS};
+use crate::{DetectorConfig, GrayView};
+use std::f64::consts::PI;
+
+/// Largest distance, in marker units, between a predicted circle centre and a candidate
+/// taken for it (first from the pair's map, then from the refitted one).
+const MATCH_UNITS: f64 = 0.9;
+const MATCH_UNITS_REFIT: f64 = 0.6;
+/// Relative tolerance on the whitened pair distance.
+const PAIR_DISTANCE_TOL: f64 = 0.22;
+
+/// Recognises the marker among candidates; holds scratch buffers between frames.
+#[derive(Clone, Debug, Default)]
+pub struct Recognizer {
+    /// Candidate indices by decreasing area.
+    order: Vec<u32>,
+    /// Per candidate: inverse square root of its covariance (whitening) and square root.
+    whiten: Vec<Option<([[f64; 2]; 2], [[f64; 2]; 2])>>,
+}
+
+/// A hypothesis being verified.
+#[derive(Clone, Copy, Debug)]
+struct Hypothesis {
+    /// Candidate per role (index into the candidate slice, or a recovered circle).
+    circles: [Option<Candidate>; 4],
+    taken: [Option<u32>; 4],
+}
+
+impl Hypothesis {
+    fn count(&self) -> usize {
+        self.circles.iter().flatten().count()
+    }
+}
+
 impl Recognizer {
-    /// Recognize.
+    /// Finds the best verified marker among `cands` in `img`.
     pub fn recognize(
         &mut self,
-        _f: &GrayView<'_>,
-        _c: &[Candidate],
-        _cfg: &DetectorConfig,
+        img: &GrayView<'_>,
+        cands: &[Candidate],
+        cfg: &DetectorConfig,
     ) -> Option<Detection> {
-        None
+        let n = cands.len();
+        if n < 2 {
+            return None;
+        }
+        self.order.clear();
+        self.order.extend(0..n as u32);
+        self.order
+            .sort_unstable_by(|&a, &b| cands[b as usize].area.total_cmp(&cands[a as usize].area));
+        self.whiten.clear();
+        self.whiten.extend(
+            cands
+                .iter()
+                .map(|c| Some((sym2_pow(c.cov, -0.5)?, sym2_pow(c.cov, 0.5)?))),
+        );
+
+        let mut best: Option<(f64, Detection)> = None;
+        for ii in 0..n {
+            let i = self.order[ii] as usize;
+            let Some((wi, si)) = self.whiten[i] else {
+                continue;
+            };
+            let ci = &cands[i];
+            for &j in &self.order {
+                let j = j as usize;
+                if j == i {
+                    continue;
+                }
+                let cj = &cands[j];
+                let s = (cj.area / ci.area).sqrt();
+                if !(0.4..=1.15).contains(&s) {
+                    continue;
+                }
+                let v = sub(cj.center, ci.center);
+                let dist = norm(v);
+                if dist > 3.0 * ci.major + 2.0 || dist < 0.5 * ci.major {
+                    continue;
+                }
+                // Distance over the larger circle's diameter, in its own (whitened) frame: a
+                // disc of diameter D has covariance D^2/16, so |W v| = 4 dist / D.
+                let q = norm(mul2(&wi, v)) / 4.0;
+                let tol_s = 0.08 + 0.5 / cj.diameter().max(1.0);
+                for p in &PAIRS {
+                    if (s - p.diameter_ratio).abs() > tol_s
+                        || (q / p.distance_over_large - 1.0).abs() > PAIR_DISTANCE_TOL
+                    {
+                        continue;
+                    }
+                    let Some((score, det)) =
+                        self.evaluate(img, cands, cfg, (i, p.large), (j, p.small), (wi, si))
+                    else {
+                        continue;
+                    };
+                    if det.count() == 4 && det.confidence > 0.8 {
+                        return Some(det);
+                    }
+                    if best.as_ref().is_none_or(|(b, _)| score > *b) {
+                        best = Some((score, det));
+                    }
+                }
+            }
+        }
+        best.map(|(_, d)| d)
+    }
+
+    /// Builds and verifies the hypothesis "candidate `i` is `large`, `j` is `small`".
+    fn evaluate(
+        &self,
+        img: &GrayView<'_>,
+        cands: &[Candidate],
+        cfg: &DetectorConfig,
+        (i, large): (usize, Role),
+        (j, small): (usize, Role),
+        (wi, si): ([[f64; 2]; 2], [[f64; 2]; 2]),
+    ) -> Option<(f64, Detection)> {
+        let (ci, cj) = (&cands[i], &cands[j]);
+        // The affine map from the larger circle's ellipse and the pair's direction.
+        let rho = large.diameter() / 2.0;
+        let du = sub(small.center(), large.center());
+        let w = mul2(&wi, sub(cj.center, ci.center));
+        let rot = w[1].atan2(w[0]) - du[1].atan2(du[0]);
+        let (c, s) = (rot.cos(), rot.sin());
+        let r = [[c, -s], [s, c]];
+        let k = 2.0 / rho;
+        let mut a = [[0.0; 2]; 2];
+        for (srow, arow) in si.iter().zip(a.iter_mut()) {
+            for (col, v) in arow.iter_mut().enumerate() {
+                *v = k * (srow[0] * r[0][col] + srow[1] * r[1][col]);
+            }
+        }
+        let au = mul2(&a, large.center());
+        let mut map = Affine {
+            a,
+            t: [ci.center[0] - au[0], ci.center[1] - au[1]],
+        };
+        let mut h = Hypothesis {
+            circles: [None; 4],
+            taken: [None; 4],
+        };
+        h.circles[large.index()] = Some(*ci);
+        h.taken[large.index()] = Some(i as u32);
+        h.circles[small.index()] = Some(*cj);
+        h.taken[small.index()] = Some(j as u32);
+
+        // Predict and take the other circles, refitting as they come.
+        let mut tol = MATCH_UNITS;
+        for _round in 0..2 {
+            let inv = map.inv_linear()?;
+            let det_a = map.det();
+            if det_a <= 0.0 {
+                return None;
+            }
+            for role in Role::ALL {
+                if h.circles[role.index()].is_some() {
+                    continue;
+                }
+                let pred = map.apply(role.center());
+                let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_a;
+                let mut pick: Option<(f64, u32)> = None;
+                for (m, cm) in cands.iter().enumerate() {
+                    if h.taken.contains(&Some(m as u32)) {
+                        continue;
+                    }
+                    let e = norm(mul2(&inv, sub(cm.center, pred)));
+                    if e > tol {
+                        continue;
+                    }
+                    let ratio = cm.area / pred_area;
+                    if !(0.5..=2.0).contains(&ratio) {
+                        continue;
+                    }
+                    if pick.is_none_or(|(b, _)| e < b) {
+                        pick = Some((e, m as u32));
+                    }
+                }
+                if let Some((_, m)) = pick {
+                    h.circles[role.index()] = Some(cands[m as usize]);
+                    h.taken[role.index()] = Some(m);
+                }
+            }
+            if h.count() >= 3 {
+                map = fit_affine_roles(&h)?;
+            }
+            tol = MATCH_UNITS_REFIT;
+        }
+
+        // Final map, then recover circles that should be visible but were not candidates.
+        let mut hom = final_map(&h, &map)?;
+        let (ink, paper) = levels(&h);
+        let mut recovered = false;
+        for role in Role::ALL {
+            if h.circles[role.index()].is_some() {
+                continue;
+            }
+            let pred = apply_h(&hom, role.center());
+            let j = jacobian_h(&hom, role.center());
+            let rho = role.diameter() / 2.0;
+            let cov = cov_from_jacobian(&j, rho);
+            let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
+            if !(l2 > 0.0) {
+                return None;
+            }
+            let (sa, sb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
+            let margin = sa + 2.0;
+            let inside = pred[0] - margin >= 0.0
+                && pred[1] - margin >= 0.0
+                && pred[0] + margin <= img.width() as f64 - 1.0
+                && pred[1] + margin <= img.height() as f64 - 1.0;
+            if !inside {
+                continue; // outside, or cut by the image edge: not expected to be seen
+            }
+            // It must be there: measure it on the grey levels at the predicted place.
+            let dark = img.sample(pred[0], pred[1])?;
+            if dark > ink + 0.5 * (paper - ink) {
+                return None;
+            }
+            let got = refine(img, pred, (sa, sb, ang), ink, paper)?;
+            let inv = inv2(&j)?;
+            if norm(mul2(&inv, sub(got.center, pred))) > MATCH_UNITS_REFIT {
+                return None;
+            }
+            h.circles[role.index()] = Some(got);
+            recovered = true;
+        }
+        if recovered {
+            let aff = fit_affine_roles(&h).unwrap_or(map);
+            hom = final_map(&h, &aff)?;
+        }
+        let count = h.count();
+        if count == 2 && !cfg.allow_two_circles {
+            return None;
+        }
+
+        // Every circle's size must agree with one scale.
+        let mut logs = [0.0; 4];
+        let mut nl = 0;
+        for role in Role::ALL {
+            let Some(c) = h.circles[role.index()] else {
+                continue;
+            };
+            let j = jacobian_h(&hom, role.center());
+            let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            if det_j <= 0.0 {
+                return None; // mirrored or folded
+            }
+            let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_j;
+            logs[nl] = (c.area / pred_area).ln();
+            nl += 1;
+        }
+        let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
+        let mut size_dev: f64 = 0.0;
+        for (idx, role) in Role::ALL
+            .iter()
+            .filter(|r| h.circles[r.index()].is_some())
+            .enumerate()
+        {
+            let c = h.circles[role.index()]?;
+            let allowed = 0.25 + 2.0 / c.diameter().max(1.0);
+            let dev = (logs[idx] - mean_log).abs();
+            if dev > allowed {
+                return None;
+            }
+            size_dev = size_dev.max(dev / allowed);
+        }
+        if count == 4 {
+            // The four-corner test: the affine residual of the four centres stays small
+            // (perspective bends a square only so much).
+            let aff = fit_affine_roles(&h)?;
+            let inv = aff.inv_linear()?;
+            for role in Role::ALL {
+                let c = h.circles[role.index()]?;
+                let e = norm(mul2(&inv, sub(c.center, aff.apply(role.center()))));
+                if e > 0.6 {
+                    return None;
+                }
+            }
+        }
+
+        // Paper points must be bright.
+        let mid = ink + 0.5 * (paper - ink);
+        let (mut seen, mut bright) = (0, 0);
+        for p in PAPER_POINTS {
+            let q = apply_h(&hom, p);
+            if let Some(v) = img.sample(q[0], q[1]) {
+                seen += 1;
+                if v > mid {
+                    bright += 1;
+                }
+            }
+        }
+        if seen < 3 || (bright as f64) < 0.75 * seen as f64 {
+            return None;
+        }
+        let paper_frac = bright as f64 / seen as f64;
+
+        // Residual: measured centres against the final map.
+        let mut rss = 0.0;
+        for role in Role::ALL {
+            if let Some(c) = h.circles[role.index()] {
+                let p = apply_h(&hom, role.center());
+                rss += sub(c.center, p)[0].powi(2) + sub(c.center, p)[1].powi(2);
+            }
+        }
+        let residual_px = (rss / count as f64).sqrt();
+        let confidence = (count as f64 / 4.0) * paper_frac * (1.0 - 0.5 * size_dev);
+        let mut circles = [None; 4];
+        for role in Role::ALL {
+            if let Some(c) = h.circles[role.index()] {
+                circles[role.index()] = Some(CircleObservation {
+                    role,
+                    center: c.center,
+                    diameter_px: c.diameter(),
+                    major_px: c.major,
+                    minor_px: c.minor,
+                    angle_rad: c.angle,
+                });
+            }
+        }
+        let fit = match count {
+            4 => Fit::FourCircles,
+            3 => Fit::ThreeCircles,
+            _ => Fit::TwoCircles,
+        };
+        let det = Detection {
+            circles,
+            center_px: apply_h(&hom, crate::marker::MARKER_CENTER),
+            homography: hom,
+            fit,
+            confidence,
+            residual_px,
+        };
+        let score = count as f64 + confidence;
+        Some((score, det))
+    }
+}
+
+fn inv2(m: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+    Affine { a: *m, t: [0.0; 2] }.inv_linear()
+}
+
+/// Covariance of the image of a disc of radius `rho` (units) under the linear map `j`.
+fn cov_from_jacobian(j: &[[f64; 2]; 2], rho: f64) -> [f64; 3] {
+    let k = rho * rho / 4.0;
+    [
+        k * (j[0][0] * j[0][0] + j[0][1] * j[0][1]),
+        k * (j[1][0] * j[1][0] + j[1][1] * j[1][1]),
+        k * (j[0][0] * j[1][0] + j[0][1] * j[1][1]),
+    ]
+}
+
+/// Mean ink and paper levels of a hypothesis' circles.
+fn levels(h: &Hypothesis) -> (f64, f64) {
+    let (mut ink, mut paper, mut n) = (0.0, 0.0, 0.0);
+    for c in h.circles.iter().flatten() {
+        ink += c.ink;
+        paper += c.paper;
+        n += 1.0;
+    }
+    (ink / n, paper / n)
+}
+
+/// Least-squares affine map from the roles' marker centres to the circles' image centres.
+fn fit_affine_roles(h: &Hypothesis) -> Option<Affine> {
+    let mut src = [[0.0; 2]; 4];
+    let mut dst = [[0.0; 2]; 4];
+    let mut n = 0;
+    for role in Role::ALL {
+        if let Some(c) = h.circles[role.index()] {
+            src[n] = role.center();
+            dst[n] = c.center;
+            n += 1;
+        }
+    }
+    fit_affine(&src[..n], &dst[..n])
+}
+
+/// The homography of four circles, or the affine map as a homography.
+fn final_map(h: &Hypothesis, aff: &Affine) -> Option<[[f64; 3]; 3]> {
+    if h.count() == 4 {
+        let mut src = [[0.0; 2]; 4];
+        let mut dst = [[0.0; 2]; 4];
+        for role in Role::ALL {
+            src[role.index()] = role.center();
+            dst[role.index()] = h.circles[role.index()]?.center;
+        }
+        fit_homography4(&src, &dst)
+    } else {
+        Some(aff.to_homography())
     }
 }
