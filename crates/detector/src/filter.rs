@@ -44,6 +44,11 @@ impl Candidate {
     }
 }
 
+/// Least (paper - ink) / paper of a candidate. Printed ink reflects under a third of the
+/// light the paper does, and blur or glare rarely bring that under a quarter; texture specks
+/// mostly differ from their surround by far less.
+pub const MIN_RELATIVE_CONTRAST: f64 = 0.25;
+
 /// Number of samples on the surround ring.
 const RING: usize = 16;
 
@@ -175,7 +180,9 @@ impl CandidateFilter {
         ring.sort_unstable_by(f64::total_cmp);
         let paper = 0.5 * (ring[RING / 2 - 1] + ring[RING / 2]);
         let contrast = paper - ink;
-        if contrast < 0.75 * f64::from(self.cfg.min_contrast) {
+        if contrast < 0.75 * f64::from(self.cfg.min_contrast)
+            || contrast < MIN_RELATIVE_CONTRAST * paper
+        {
             return None;
         }
         if let Some(t) = global_threshold {

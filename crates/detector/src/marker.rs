@@ -117,7 +117,7 @@ pub const CIRCLES: [CircleSpec; 4] = [
 
 /// Points of the white square, in marker units, that no circle covers and that lie at least
 /// 0.45 units from every circle's edge: a real marker is bright there.
-pub const PAPER_POINTS: [[f64; 2]; 9] = [
+pub const PAPER_POINTS: [[f64; 2]; 13] = [
     [4.0, 4.0],
     [4.1, 2.0],
     [2.0, 4.2],
@@ -127,6 +127,10 @@ pub const PAPER_POINTS: [[f64; 2]; 9] = [
     [7.7, 0.3],
     [7.7, 7.7],
     [0.3, 7.7],
+    [4.0, 0.3],
+    [0.3, 4.0],
+    [7.7, 4.0],
+    [4.0, 7.7],
 ];
 
 /// The geometry of one pair of circles (design.md's pair table).

@@ -214,6 +214,7 @@ impl Recognizer {
         let mut hom = final_map(&h, &map)?;
         let (ink, paper) = levels(&h);
         let mut recovered = false;
+        let mut partly_seen = 0;
         for role in Role::ALL {
             if h.circles[role.index()].is_some() {
                 continue;
@@ -233,7 +234,31 @@ impl Recognizer {
                 && pred[0] + margin <= img.width() as f64 - 1.0
                 && pred[1] + margin <= img.height() as f64 - 1.0;
             if !inside {
-                continue; // outside, or cut by the image edge: not expected to be seen
+                // Cut by the image edge: what part of it is in view must be dark.
+                let (mut in_view, mut dark) = (0, 0);
+                for k in 0..9 {
+                    let (cs, sn) = if k == 0 {
+                        (0.0, 0.0)
+                    } else {
+                        let t = (k - 1) as f64 * PI / 4.0;
+                        (0.55 * t.cos(), 0.55 * t.sin())
+                    };
+                    let u = [role.center()[0] + cs * rho, role.center()[1] + sn * rho];
+                    let q = apply_h(&hom, u);
+                    if let Some(v) = img.sample(q[0], q[1]) {
+                        in_view += 1;
+                        if v < ink + 0.5 * (paper - ink) {
+                            dark += 1;
+                        }
+                    }
+                }
+                if in_view > 0 {
+                    if (dark as f64) < 0.75 * in_view as f64 {
+                        return None;
+                    }
+                    partly_seen += 1;
+                }
+                continue;
             }
             // It must be there: measure it on the grey levels at the predicted place.
             let dark = img.sample(pred[0], pred[1])?;
@@ -272,6 +297,14 @@ impl Recognizer {
             let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_j;
             logs[nl] = (c.area / pred_area).ln();
             nl += 1;
+            // Its ellipse must have the shape the map predicts: whitened by the map, the
+            // circle's covariance is round.
+            let inv = inv2(&j)?;
+            let m = congruence(&inv, c.cov);
+            let (m1, m2, _) = crate::geometry::eig_sym2(m);
+            if !(m2 > 0.0) || (m1 / m2).sqrt() > 1.5 + 4.0 / c.diameter().max(1.0) {
+                return None;
+            }
         }
         let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
         let mut size_dev: f64 = 0.0;
@@ -302,19 +335,37 @@ impl Recognizer {
             }
         }
 
-        // Paper points must be bright.
-        let mid = ink + 0.5 * (paper - ink);
+        // The marker's ink must stand out from its paper, and its paper points be bright
+        // (each judged against the levels of the nearest seen circle, so that a shadow
+        // across the marker does not reject it).
+        let mut rel = 0.0;
+        for c in h.circles.iter().flatten() {
+            rel += (c.paper - c.ink) / c.paper.max(1.0) / count as f64;
+        }
+        let strong = count > 2 || partly_seen > 0;
+        if rel < if strong { 0.35 } else { 0.45 } {
+            return None;
+        }
         let (mut seen, mut bright) = (0, 0);
         for p in PAPER_POINTS {
             let q = apply_h(&hom, p);
-            if let Some(v) = img.sample(q[0], q[1]) {
-                seen += 1;
-                if v > mid {
-                    bright += 1;
-                }
+            let Some(v) = img.sample(q[0], q[1]) else {
+                continue;
+            };
+            let near = Role::ALL
+                .iter()
+                .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((_, c)) = near else {
+                return None;
+            };
+            seen += 1;
+            if v > c.ink + 0.6 * (c.paper - c.ink) {
+                bright += 1;
             }
         }
-        if seen < 3 || (bright as f64) < 0.75 * seen as f64 {
+        let need = if strong { 0.8 } else { 1.0 };
+        if seen < 4 || (bright as f64) < need * seen as f64 {
             return None;
         }
         let paper_frac = bright as f64 / seen as f64;
@@ -362,6 +413,21 @@ impl Recognizer {
 
 fn inv2(m: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     Affine { a: *m, t: [0.0; 2] }.inv_linear()
+}
+
+/// `m * s * m^T` for a symmetric `s` (xx, yy, xy).
+fn congruence(m: &[[f64; 2]; 2], s: [f64; 3]) -> [f64; 3] {
+    let [a, d, b] = s;
+    // m * S
+    let ms = [
+        [m[0][0] * a + m[0][1] * b, m[0][0] * b + m[0][1] * d],
+        [m[1][0] * a + m[1][1] * b, m[1][0] * b + m[1][1] * d],
+    ];
+    [
+        ms[0][0] * m[0][0] + ms[0][1] * m[0][1],
+        ms[1][0] * m[1][0] + ms[1][1] * m[1][1],
+        ms[0][0] * m[1][0] + ms[0][1] * m[1][1],
+    ]
 }
 
 /// Covariance of the image of a disc of radius `rho` (units) under the linear map `j`.
