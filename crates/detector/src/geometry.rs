@@ -169,6 +169,19 @@ pub fn apply_h(h: &[[f64; 3]; 3], p: P2) -> P2 {
     ]
 }
 
+/// Inverse of a row-major 3x3 matrix (a homography), or `None` if singular.
+pub fn invert3(h: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let m = Matrix3::from_fn(|r, c| h[r][c]);
+    let inv = m.try_inverse()?;
+    let mut out = [[0.0; 3]; 3];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, v) in row.iter_mut().enumerate() {
+            *v = inv[(r, c)];
+        }
+    }
+    Some(out)
+}
+
 /// Jacobian of a homography at `p` (row-major 2x2): the local affine map around `p`.
 pub fn jacobian_h(h: &[[f64; 3]; 3], p: P2) -> [[f64; 2]; 2] {
     let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];

@@ -133,6 +133,32 @@ pub const PAPER_POINTS: [[f64; 2]; 13] = [
     [4.0, 7.7],
 ];
 
+/// Calls `f` with every point of a grid of `step` units over the white square whose distance
+/// to every circle's edge and to the square's border is at least `clearance` units: the
+/// paper that a real marker shows between its circles.
+///
+/// ```
+/// use follower_detector::marker::for_each_paper_point;
+/// let mut n = 0;
+/// for_each_paper_point(0.5, 0.45, |_| n += 1);
+/// assert!(n > 100);
+/// ```
+pub fn for_each_paper_point(step: f64, clearance: f64, mut f: impl FnMut([f64; 2])) {
+    let steps = ((MARKER_SIDE_UNITS - 2.0 * 0.2) / step).floor() as usize;
+    for iy in 0..=steps {
+        for ix in 0..=steps {
+            let p = [0.2 + ix as f64 * step, 0.2 + iy as f64 * step];
+            let clear = CIRCLES.iter().all(|c| {
+                let d = ((p[0] - c.center[0]).powi(2) + (p[1] - c.center[1]).powi(2)).sqrt();
+                d - c.diameter / 2.0 >= clearance
+            });
+            if clear {
+                f(p);
+            }
+        }
+    }
+}
+
 /// The geometry of one pair of circles (design.md's pair table).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairSpec {

@@ -23,7 +23,7 @@ use crate::filter::{refine, Candidate};
 use crate::geometry::{
     apply_h, fit_affine, fit_homography4, jacobian_h, mul2, norm, sub, sym2_pow, Affine,
 };
-use crate::marker::{Role, PAIRS, PAPER_POINTS};
+use crate::marker::{for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
 use std::f64::consts::PI;
 
@@ -41,6 +41,8 @@ pub struct Recognizer {
     order: Vec<u32>,
     /// Per candidate: inverse square root of its covariance (whitening) and square root.
     whiten: Vec<Option<([[f64; 2]; 2], [[f64; 2]; 2])>>,
+    /// Dense grid of paper points (marker units), built once.
+    paper_grid: Vec<[f64; 2]>,
 }
 
 /// A hypothesis being verified.
@@ -68,6 +70,10 @@ impl Recognizer {
         let n = cands.len();
         if n < 2 {
             return None;
+        }
+        if self.paper_grid.is_empty() {
+            let grid = &mut self.paper_grid;
+            for_each_paper_point(0.4, 0.45, |p| grid.push(p));
         }
         self.order.clear();
         self.order.extend(0..n as u32);
@@ -215,6 +221,7 @@ impl Recognizer {
         let (ink, paper) = levels(&h);
         let mut recovered = false;
         let mut partly_seen = 0;
+        let mut cut = [false; 4];
         for role in Role::ALL {
             if h.circles[role.index()].is_some() {
                 continue;
@@ -234,6 +241,7 @@ impl Recognizer {
                 && pred[0] + margin <= img.width() as f64 - 1.0
                 && pred[1] + margin <= img.height() as f64 - 1.0;
             if !inside {
+                cut[role.index()] = true;
                 // Cut by the image edge: what part of it is in view must be dark.
                 let (mut in_view, mut dark) = (0, 0);
                 for k in 0..9 {
@@ -278,9 +286,20 @@ impl Recognizer {
             hom = final_map(&h, &aff)?;
         }
         let count = h.count();
-        if count == 2 && !cfg.allow_two_circles {
-            return None;
+        if count == 2 {
+            if !cfg.allow_two_circles {
+                return None;
+            }
+            // Two circles are the weakest evidence (a dot grid seen in perspective offers
+            // many pairs): their size ratio must be close to the table's.
+            let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
+            let s = (cs.area / cl.area).sqrt() / (small.diameter() / large.diameter());
+            if (s - 1.0).abs() > 0.07 + 0.3 / cs.diameter().max(1.0) {
+                return None;
+            }
         }
+        // Whitened ellipse anisotropy allowed: looser for small circles and with more circles.
+        let round_tol = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
 
         // Every circle's size must agree with one scale.
         let mut logs = [0.0; 4];
@@ -302,7 +321,7 @@ impl Recognizer {
             let inv = inv2(&j)?;
             let m = congruence(&inv, c.cov);
             let (m1, m2, _) = crate::geometry::eig_sym2(m);
-            if !(m2 > 0.0) || (m1 / m2).sqrt() > 1.5 + 4.0 / c.diameter().max(1.0) {
+            if !(m2 > 0.0) || (m1 / m2).sqrt() > round_tol.0 + round_tol.1 / c.diameter().max(1.0) {
                 return None;
             }
         }
@@ -346,27 +365,32 @@ impl Recognizer {
         if rel < if strong { 0.35 } else { 0.45 } {
             return None;
         }
-        let (mut seen, mut bright) = (0, 0);
-        for p in PAPER_POINTS {
-            let q = apply_h(&hom, p);
-            let Some(v) = img.sample(q[0], q[1]) else {
-                continue;
-            };
-            let near = Role::ALL
-                .iter()
-                .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((_, c)) = near else {
-                return None;
-            };
-            seen += 1;
-            if v > c.ink + 0.6 * (c.paper - c.ink) {
-                bright += 1;
-            }
-        }
-        let need = if strong { 0.8 } else { 1.0 };
+        let need = if strong { 0.8 } else { 0.97 };
+        let (seen, bright) = paper_check(img, &hom, &h, &PAPER_POINTS)?;
         if seen < 4 || (bright as f64) < need * seen as f64 {
             return None;
+        }
+        // Then the dense grid, which also sees where the paper ends.
+        let (seen, bright) = paper_check(img, &hom, &h, &self.paper_grid)?;
+        let need = if count == 2 { 0.97 } else { 0.85 };
+        if seen < 20 || (bright as f64) < need * seen as f64 {
+            return None;
+        }
+        // Circles hidden by the image edge: the paper must reach that edge, all the way from
+        // every seen circle towards them, and along the edge itself.
+        if cut.iter().any(|&c| c) {
+            let (seen, bright) = paper_along_border(img, &hom, &h)?;
+            if seen > 0 && (bright as f64) < 0.9 * seen as f64 {
+                return None;
+            }
+        }
+        for to in Role::ALL.iter().filter(|r| cut[r.index()]) {
+            for from in Role::ALL.iter().filter(|r| h.circles[r.index()].is_some()) {
+                let (seen, bright) = paper_on_segment(img, &hom, &h, *from, *to)?;
+                if seen > 0 && (bright as f64) < 0.9 * seen as f64 {
+                    return None;
+                }
+            }
         }
         let paper_frac = bright as f64 / seen as f64;
 
@@ -413,6 +437,113 @@ impl Recognizer {
 
 fn inv2(m: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     Affine { a: *m, t: [0.0; 2] }.inv_linear()
+}
+
+/// Counts the paper points (marker units) that fall in the image and those that are bright
+/// against the levels of the nearest seen circle. `None` if the hypothesis has no circle.
+fn paper_check(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+    points: &[[f64; 2]],
+) -> Option<(usize, usize)> {
+    let (mut seen, mut bright) = (0, 0);
+    for &p in points {
+        let q = apply_h(hom, p);
+        let Some(v) = img.sample(q[0], q[1]) else {
+            continue;
+        };
+        let (_, c) = Role::ALL
+            .iter()
+            .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        seen += 1;
+        if v > c.ink + 0.6 * (c.paper - c.ink) {
+            bright += 1;
+        }
+    }
+    Some((seen, bright))
+}
+
+/// Samples the paper on the segment from circle `from` to circle `to` (marker units), away
+/// from every circle, as far as the image shows it: (points in view, bright points).
+fn paper_on_segment(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+    from: Role,
+    to: Role,
+) -> Option<(usize, usize)> {
+    let c = h.circles[from.index()]?;
+    let (a, b) = (from.center(), to.center());
+    let (mut seen, mut bright) = (0, 0);
+    const STEPS: usize = 40;
+    for k in 0..=STEPS {
+        let t = k as f64 / STEPS as f64;
+        let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        let clear = Role::ALL
+            .iter()
+            .all(|r| norm(sub(p, r.center())) > r.diameter() / 2.0 + 0.45);
+        if !clear {
+            continue;
+        }
+        let q = apply_h(hom, p);
+        let Some(v) = img.sample(q[0], q[1]) else {
+            break; // past the image edge
+        };
+        seen += 1;
+        if v > c.ink + 0.6 * (c.paper - c.ink) {
+            bright += 1;
+        }
+    }
+    Some((seen, bright))
+}
+
+/// Samples the image's border rows and columns (one pixel in) where the marker's paper
+/// should be: inside the white square, clear of every circle. (points there, bright points).
+fn paper_along_border(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+) -> Option<(usize, usize)> {
+    let inv = crate::geometry::invert3(hom)?;
+    let (w, hgt) = (img.width() as f64, img.height() as f64);
+    let (mut seen, mut bright) = (0, 0);
+    let mut visit = |x: f64, y: f64| -> Option<()> {
+        let u = apply_h(&inv, [x, y]);
+        if !(u[0] >= 0.2 && u[0] <= 7.8 && u[1] >= 0.2 && u[1] <= 7.8) {
+            return Some(());
+        }
+        if !Role::ALL
+            .iter()
+            .all(|r| norm(sub(u, r.center())) > r.diameter() / 2.0 + 0.45)
+        {
+            return Some(());
+        }
+        let v = img.sample(x, y)?;
+        let (_, c) = Role::ALL
+            .iter()
+            .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(u, r.center())), c)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        seen += 1;
+        if v > c.ink + 0.6 * (c.paper - c.ink) {
+            bright += 1;
+        }
+        Some(())
+    };
+    let mut x = 1.0;
+    while x < w - 1.0 {
+        visit(x, 1.0)?;
+        visit(x, hgt - 2.0)?;
+        x += 2.0;
+    }
+    let mut y = 1.0;
+    while y < hgt - 1.0 {
+        visit(1.0, y)?;
+        visit(w - 2.0, y)?;
+        y += 2.0;
+    }
+    Some((seen, bright))
 }
 
 /// `m * s * m^T` for a symmetric `s` (xx, yy, xy).
