@@ -6,24 +6,25 @@
 //! fill ratio, axis ratio and predicted bounding box). Then two tests on the grey levels: the
 //! black-circle test (the mean of five samples inside is dark) and the white-surround test (a
 //! ring of samples just outside is bright). Survivors are refined on the grey levels around
-//! them: the centre becomes the darkness-weighted centroid (sub-pixel, and unbiased by blur),
+//! them (on demand, see [`refine`]): the centre becomes the darkness-weighted centroid (sub-pixel, and unbiased by blur),
 //! and the ellipse is re-measured at the midpoint between the circle's own ink and paper
 //! levels (a per-candidate threshold, as WhyCon does), independent of the frame's threshold.
 
-use crate::geometry::{eig_sym2, Sym2};
+use crate::geometry::{eig_sym2, is_positive, Sym2};
 use crate::label::Blob;
 use crate::{DetectorConfig, GrayView, ShapeMode};
 use std::f64::consts::PI;
 
-/// A blob that passed every filter: a probable black circle.
+/// A blob that passed every filter: a probable black circle. As selected, it carries the
+/// blob's own moments; [`refine`] re-measures it on the grey levels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate {
-    /// Sub-pixel centre (darkness-weighted centroid).
+    /// Centre (the blob's centroid; after [`refine`], the darkness-weighted centroid).
     pub center: [f64; 2],
     /// Covariance (xx, yy, xy) of the circle's elliptical image; a disc of diameter `D` has
     /// `D^2 / 16` on the diagonal.
     pub cov: Sym2,
-    /// Area of the circle's image in pixels (at the midpoint threshold).
+    /// Area of the circle's image in pixels (after [`refine`], at the midpoint threshold).
     pub area: f64,
     /// Full major axis, pixels.
     pub major: f64,
@@ -35,6 +36,8 @@ pub struct Candidate {
     pub ink: f64,
     /// Paper level (median of the surround ring).
     pub paper: f64,
+    /// Whether [`refine`] measured it.
+    pub refined: bool,
 }
 
 impl Candidate {
@@ -48,6 +51,10 @@ impl Candidate {
 /// light the paper does, and blur or glare rarely bring that under a quarter; texture specks
 /// mostly differ from their surround by far less.
 pub const MIN_RELATIVE_CONTRAST: f64 = 0.25;
+
+/// Candidates with a semi-major axis up to this many pixels are refined when selected;
+/// larger ones only when a hypothesis uses them.
+pub const EAGER_REFINE_SEMI_AXIS: f64 = 8.0;
 
 /// Number of samples on the surround ring.
 const RING: usize = 16;
@@ -116,7 +123,7 @@ impl CandidateFilter {
     fn shape_ok(&self, b: &Blob) -> Option<(f64, f64, f64)> {
         let cov = b.covariance();
         let (l1, l2, angle) = eig_sym2(cov);
-        if !(l2 > 0.0) {
+        if !is_positive(l2) {
             return None;
         }
         let (a, bb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
@@ -153,7 +160,8 @@ impl CandidateFilter {
         Some((a, bb, angle))
     }
 
-    /// Black-circle and white-surround tests, then sub-pixel refinement.
+    /// Black-circle and white-surround tests; the candidate keeps the blob's moments (the
+    /// recogniser refines only the circles of the hypotheses it verifies).
     fn grey_tests(
         &self,
         img: &GrayView<'_>,
@@ -195,7 +203,22 @@ impl CandidateFilter {
         if ring[RING / 4] < mid {
             return None;
         }
-        refine(img, c, (a, bb, angle), ink, paper)
+        if a <= EAGER_REFINE_SEMI_AXIS {
+            // Small blobs lose most to the opening and the tile threshold, and cost little to
+            // re-measure: refine them now, so the pair tests see their true shape.
+            return refine(img, c, (a, bb, angle), ink, paper);
+        }
+        Some(Candidate {
+            center: c,
+            cov: b.covariance(),
+            area: b.area as f64,
+            major: 2.0 * a,
+            minor: 2.0 * bb,
+            angle,
+            ink,
+            paper,
+            refined: false,
+        })
     }
 }
 
@@ -210,7 +233,7 @@ pub fn refine(
     paper: f64,
 ) -> Option<Candidate> {
     let contrast = paper - ink;
-    if !(contrast > 0.0) {
+    if !is_positive(contrast) {
         return None;
     }
     let (wa, wb) = (1.5 * a + 1.0, 1.5 * b + 1.0);
@@ -225,10 +248,14 @@ pub fn refine(
     let mid = ink + 0.5 * contrast;
     let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
     let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for y in y0..=y1 {
+    // Large circles are sampled on a coarser grid: a few hundred samples fix the centroid
+    // and the moments of a large ellipse as well as every pixel would, at a fraction of the
+    // cost (the window of a 100 px circle holds 20 000 pixels).
+    let step = ((b / 8.0).floor() as usize).clamp(1, 8);
+    for y in (y0..=y1).step_by(step) {
         let row = img.row(y);
         let dy = y as f64 - c[1];
-        for (x, &p) in row.iter().enumerate().take(x1 + 1).skip(x0) {
+        for (x, &p) in row.iter().enumerate().take(x1 + 1).skip(x0).step_by(step) {
             let dx = x as f64 - c[0];
             let (s, t) = (dx * cs + dy * sn, -dx * sn + dy * cs);
             if s * s * inv_a2 + t * t * inv_b2 > 1.0 {
@@ -253,24 +280,26 @@ pub fn refine(
         return None;
     }
     let (mx, my) = (sx / n, sy / n);
+    let cell = (step * step) as f64;
     let cov = [
-        sxx / n - mx * mx + 1.0 / 12.0,
-        syy / n - my * my + 1.0 / 12.0,
+        sxx / n - mx * mx + cell / 12.0,
+        syy / n - my * my + cell / 12.0,
         sxy / n - mx * my,
     ];
     let (l1, l2, ang) = eig_sym2(cov);
-    if !(l2 > 0.0) {
+    if !is_positive(l2) {
         return None;
     }
     let center = [c[0] + swx / sw, c[1] + swy / sw];
     Some(Candidate {
         center,
         cov,
-        area: n,
+        area: n * cell,
         major: 4.0 * l1.sqrt(),
         minor: 4.0 * l2.sqrt(),
         angle: ang,
         ink,
         paper,
+        refined: true,
     })
 }

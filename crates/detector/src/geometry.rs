@@ -4,6 +4,16 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
+/// Whether `x` is a positive number (false for NaN): the guard before a square root or a
+/// division by a measured quantity.
+#[inline]
+pub fn is_positive(x: f64) -> bool {
+    x > 0.0
+}
+
+/// A row-major 2x2 matrix.
+pub type M2 = [[f64; 2]; 2];
+
 /// A 2-D point or vector.
 pub type P2 = [f64; 2];
 
@@ -53,7 +63,7 @@ pub fn mul2(m: &[[f64; 2]; 2], v: P2) -> P2 {
 /// Euclidean norm.
 #[inline]
 pub fn norm(v: P2) -> f64 {
-    v[0].hypot(v[1])
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
 }
 
 /// `a - b`.

@@ -23,6 +23,7 @@
 //! ```
 
 use crate::threshold::BitImage;
+use std::ops::Range;
 
 /// One run of dark pixels: row `y`, columns `x0..=x1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -142,26 +143,6 @@ impl Labeler {
         &self.blobs
     }
 
-    fn find(&mut self, mut i: u32) -> u32 {
-        // Path halving.
-        while self.parent[i as usize] != i {
-            let p = self.parent[i as usize];
-            let gp = self.parent[p as usize];
-            self.parent[i as usize] = gp;
-            i = gp;
-        }
-        i
-    }
-
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        if ra != rb {
-            // The older run (smaller index) stays the root: components keep their first run.
-            let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-            self.parent[hi as usize] = lo;
-        }
-    }
-
     /// Labels `img`'s set pixels into 8-connected components.
     pub fn label(&mut self, img: &BitImage) {
         self.runs.clear();
@@ -175,42 +156,90 @@ impl Labeler {
             for i in cur.clone() {
                 self.parent.push(i as u32);
             }
-            // Join runs of this row with the touching runs of the previous one.
-            let (mut a, mut b) = (prev.start, cur.start);
-            while a < prev.end && b < cur.end {
-                let (ra, rb) = (self.runs[a], self.runs[b]);
-                if ra.x1 + 1 < rb.x0 {
-                    a += 1;
-                } else if rb.x1 + 1 < ra.x0 {
-                    b += 1;
-                } else {
-                    self.union(a as u32, b as u32);
-                    if ra.x1 < rb.x1 {
-                        a += 1;
-                    } else {
-                        b += 1;
-                    }
-                }
-            }
+            join_rows(&self.runs, &mut self.parent, prev, cur.clone());
             prev = cur;
+        }
+        // Every run's parent has a smaller index (unions keep the older root, path halving
+        // only shortcuts), so one pass in index order leaves every run pointing at its root.
+        for i in 0..self.parent.len() {
+            let p = self.parent[i] as usize;
+            self.parent[i] = self.parent[p];
         }
         // Accumulate each run into its root's component.
         self.blob_of.clear();
         self.blob_of.resize(self.runs.len(), u32::MAX);
-        for i in 0..self.runs.len() {
-            let root = self.find(i as u32) as usize;
+        for (run, &root) in self.runs.iter().zip(&self.parent) {
+            let root = root as usize;
             let mut slot = self.blob_of[root];
             if slot == u32::MAX {
                 slot = self.blobs.len() as u32;
                 self.blob_of[root] = slot;
                 self.blobs.push(Blob::default());
             }
-            let run = self.runs[i];
-            self.blobs[slot as usize].add_run(&run);
+            self.blobs[slot as usize].add_run(run);
         }
         if self.max_area > 0 {
             let max = self.max_area;
             self.blobs.retain(|b| b.area <= max);
+        }
+    }
+}
+
+/// Root of `i` in the forest, halving the path on the way.
+#[inline]
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let gp = parent[parent[i as usize] as usize];
+        parent[i as usize] = gp;
+        i = gp;
+    }
+    i
+}
+
+/// Joins the runs `cur` of one row with the touching runs `prev` of the row above
+/// (8-connectivity: overlapping, or meeting at a corner).
+fn join_rows(runs: &[Run], parent: &mut [u32], prev: Range<usize>, cur: Range<usize>) {
+    let base_prev = prev.start;
+    let prev = &runs[prev];
+    let cur_runs = &runs[cur.clone()];
+    let (mut a, mut b) = (0, 0);
+    // Whether run `b` has already been joined to something above.
+    let mut joined = false;
+    while a < prev.len() && b < cur_runs.len() {
+        let (ra, rb) = (prev[a], cur_runs[b]);
+        if ra.x1 + 1 < rb.x0 {
+            a += 1;
+            continue;
+        }
+        if rb.x1 + 1 < ra.x0 {
+            b += 1;
+            joined = false;
+            continue;
+        }
+        let ia = (base_prev + a) as u32;
+        let ib = (cur.start + b) as u32;
+        let root_a = find(parent, ia);
+        if !joined {
+            // A fresh run is its own root: hang it under the older component directly.
+            parent[ib as usize] = root_a;
+            joined = true;
+        } else {
+            let root_b = find(parent, ib);
+            if root_a != root_b {
+                // The older run (smaller index) stays the root.
+                let (lo, hi) = if root_a < root_b {
+                    (root_a, root_b)
+                } else {
+                    (root_b, root_a)
+                };
+                parent[hi as usize] = lo;
+            }
+        }
+        if ra.x1 < rb.x1 {
+            a += 1;
+        } else {
+            b += 1;
+            joined = false;
         }
     }
 }

@@ -21,7 +21,8 @@
 use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate};
 use crate::geometry::{
-    apply_h, fit_affine, fit_homography4, jacobian_h, mul2, norm, sub, sym2_pow, Affine,
+    apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm, sub, sym2_pow,
+    Affine, M2,
 };
 use crate::marker::{for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
@@ -40,9 +41,12 @@ pub struct Recognizer {
     /// Candidate indices by decreasing area.
     order: Vec<u32>,
     /// Per candidate: inverse square root of its covariance (whitening) and square root.
-    whiten: Vec<Option<([[f64; 2]; 2], [[f64; 2]; 2])>>,
+    whiten: Vec<Option<(M2, M2)>>,
     /// Dense grid of paper points (marker units), built once.
     paper_grid: Vec<[f64; 2]>,
+    /// Per candidate: its refined measurement, once computed this frame (`Some(None)`:
+    /// refinement failed).
+    refined: Vec<Option<Option<Candidate>>>,
 }
 
 /// A hypothesis being verified.
@@ -79,6 +83,8 @@ impl Recognizer {
         self.order.extend(0..n as u32);
         self.order
             .sort_unstable_by(|&a, &b| cands[b as usize].area.total_cmp(&cands[a as usize].area));
+        self.refined.clear();
+        self.refined.resize(n, None);
         self.whiten.clear();
         self.whiten.extend(
             cands
@@ -93,8 +99,8 @@ impl Recognizer {
                 continue;
             };
             let ci = &cands[i];
-            for &j in &self.order {
-                let j = j as usize;
+            for jj in 0..n {
+                let j = self.order[jj] as usize;
                 if j == i {
                     continue;
                 }
@@ -135,9 +141,34 @@ impl Recognizer {
         best.map(|(_, d)| d)
     }
 
+    /// Candidate `m` re-measured on the grey levels (cached for the frame).
+    fn refine_candidate(
+        &mut self,
+        img: &GrayView<'_>,
+        cands: &[Candidate],
+        m: usize,
+    ) -> Option<Candidate> {
+        if let Some(r) = self.refined[m] {
+            return r;
+        }
+        let c = &cands[m];
+        if c.refined {
+            return Some(*c);
+        }
+        let r = refine(
+            img,
+            c.center,
+            (c.major / 2.0, c.minor / 2.0, c.angle),
+            c.ink,
+            c.paper,
+        );
+        self.refined[m] = Some(r);
+        r
+    }
+
     /// Builds and verifies the hypothesis "candidate `i` is `large`, `j` is `small`".
     fn evaluate(
-        &self,
+        &mut self,
         img: &GrayView<'_>,
         cands: &[Candidate],
         cfg: &DetectorConfig,
@@ -146,25 +177,7 @@ impl Recognizer {
         (wi, si): ([[f64; 2]; 2], [[f64; 2]; 2]),
     ) -> Option<(f64, Detection)> {
         let (ci, cj) = (&cands[i], &cands[j]);
-        // The affine map from the larger circle's ellipse and the pair's direction.
-        let rho = large.diameter() / 2.0;
-        let du = sub(small.center(), large.center());
-        let w = mul2(&wi, sub(cj.center, ci.center));
-        let rot = w[1].atan2(w[0]) - du[1].atan2(du[0]);
-        let (c, s) = (rot.cos(), rot.sin());
-        let r = [[c, -s], [s, c]];
-        let k = 2.0 / rho;
-        let mut a = [[0.0; 2]; 2];
-        for (srow, arow) in si.iter().zip(a.iter_mut()) {
-            for (col, v) in arow.iter_mut().enumerate() {
-                *v = k * (srow[0] * r[0][col] + srow[1] * r[1][col]);
-            }
-        }
-        let au = mul2(&a, large.center());
-        let mut map = Affine {
-            a,
-            t: [ci.center[0] - au[0], ci.center[1] - au[1]],
-        };
+        let mut map = pair_affine(ci, cj, large, small, &wi, &si);
         let mut h = Hypothesis {
             circles: [None; 4],
             taken: [None; 4],
@@ -216,6 +229,21 @@ impl Recognizer {
             tol = MATCH_UNITS_REFIT;
         }
 
+        // Refine the circles taken (on the grey levels, sub-pixel) and refit the map.
+        for role in Role::ALL {
+            if let Some(m) = h.taken[role.index()] {
+                h.circles[role.index()] = Some(self.refine_candidate(img, cands, m as usize)?);
+            }
+        }
+        map = match h.count() {
+            2 => {
+                let (ci, cj) = (h.circles[large.index()]?, h.circles[small.index()]?);
+                let (wi, si) = (sym2_pow(ci.cov, -0.5)?, sym2_pow(ci.cov, 0.5)?);
+                pair_affine(&ci, &cj, large, small, &wi, &si)
+            }
+            _ => fit_affine_roles(&h)?,
+        };
+
         // Final map, then recover circles that should be visible but were not candidates.
         let mut hom = final_map(&h, &map)?;
         let (ink, paper) = levels(&h);
@@ -231,7 +259,7 @@ impl Recognizer {
             let rho = role.diameter() / 2.0;
             let cov = cov_from_jacobian(&j, rho);
             let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
-            if !(l2 > 0.0) {
+            if !is_positive(l2) {
                 return None;
             }
             let (sa, sb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
@@ -321,7 +349,9 @@ impl Recognizer {
             let inv = inv2(&j)?;
             let m = congruence(&inv, c.cov);
             let (m1, m2, _) = crate::geometry::eig_sym2(m);
-            if !(m2 > 0.0) || (m1 / m2).sqrt() > round_tol.0 + round_tol.1 / c.diameter().max(1.0) {
+            if !is_positive(m2)
+                || (m1 / m2).sqrt() > round_tol.0 + round_tol.1 / c.diameter().max(1.0)
+            {
                 return None;
             }
         }
@@ -432,6 +462,39 @@ impl Recognizer {
         };
         let score = count as f64 + confidence;
         Some((score, det))
+    }
+}
+
+/// The affine map from marker units to the image fixed by circle `ci` (role `large`), whose
+/// ellipse gives the map up to a rotation, and circle `cj` (role `small`), whose direction
+/// gives the rotation. `wi` and `si` are `ci.cov^(-1/2)` and `ci.cov^(1/2)`.
+fn pair_affine(
+    ci: &Candidate,
+    cj: &Candidate,
+    large: Role,
+    small: Role,
+    wi: &[[f64; 2]; 2],
+    si: &[[f64; 2]; 2],
+) -> Affine {
+    let rho = large.diameter() / 2.0;
+    let du = sub(small.center(), large.center());
+    let w = mul2(wi, sub(cj.center, ci.center));
+    let rot = w[1].atan2(w[0]) - du[1].atan2(du[0]);
+    let (c, s) = (rot.cos(), rot.sin());
+    let r = [[c, -s], [s, c]];
+    // A disc of radius rho (covariance rho^2/4) maps to cov = A (rho^2/4) A^T, so
+    // A = (2 / rho) cov^(1/2) R.
+    let k = 2.0 / rho;
+    let mut a = [[0.0; 2]; 2];
+    for (srow, arow) in si.iter().zip(a.iter_mut()) {
+        for (col, v) in arow.iter_mut().enumerate() {
+            *v = k * (srow[0] * r[0][col] + srow[1] * r[1][col]);
+        }
+    }
+    let au = mul2(&a, large.center());
+    Affine {
+        a,
+        t: [ci.center[0] - au[0], ci.center[1] - au[1]],
     }
 }
 

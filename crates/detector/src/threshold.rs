@@ -8,8 +8,10 @@
 //! * **Adaptive** (default): the frame is cut into square tiles; each tile's threshold is the
 //!   midpoint of the darkest and brightest pixel in its 3x3-tile neighbourhood, when that
 //!   neighbourhood has at least `min_contrast` grey levels of contrast (as AprilTag does).
-//!   Flat tiles (the inside of a large circle, a blank wall) inherit the threshold of their
-//!   nearest textured neighbours, so a large circle stays solid and a blank wall stays bright.
+//!   Flat tiles (the inside of a large circle, a blank wall, faint texture) inherit the
+//!   threshold of their nearest textured neighbours and are then wholly dark or wholly
+//!   bright, so a large circle stays solid, a blank wall stays bright, and faint texture
+//!   does not break into specks.
 //!   A shadow edge or a bright lamp only moves the thresholds of the tiles it touches.
 //!
 //! The result is a [`BitImage`]: one bit per pixel, set for dark pixels, 64 pixels per word,
@@ -154,32 +156,93 @@ pub fn pack_less_than_scalar(row: &[u8], thr: &[u8], out: &mut [u64]) {
 
 /// Packs `row[x] < thr[x]` into bits, 64 pixels per word: the hot loop of binarisation.
 ///
-/// Full words are handled 64 pixels at a time in a form the compiler turns into vector
-/// compares; the tail goes through the scalar kernel. Bit-exact with
-/// [`pack_less_than_scalar`] (tested).
+/// Full words go through a vector kernel where the target has one (SSE2 on x86_64, NEON on
+/// aarch64: both are part of the baseline, so no run-time detection is needed); the tail,
+/// and other targets, use [`pack_less_than_scalar`]. The kernels are bit-exact with the
+/// scalar reference (tested). Measured on the eval frames (640x480, x86_64): the scalar
+/// loop took about 100 us a frame, which is why this kernel exists.
 #[inline]
 pub fn pack_less_than(row: &[u8], thr: &[u8], out: &mut [u64]) {
-    let full = row.len() / 64;
-    for (k, w) in out.iter_mut().enumerate().take(full) {
-        let p: &[u8; 64] = match row[k * 64..k * 64 + 64].try_into() {
-            Ok(p) => p,
-            Err(_) => return,
-        };
-        let t: &[u8; 64] = match thr[k * 64..k * 64 + 64].try_into() {
-            Ok(t) => t,
-            Err(_) => return,
-        };
-        let mut lo = 0u32;
-        let mut hi = 0u32;
-        for i in 0..32 {
-            lo |= u32::from(p[i] < t[i]) << i;
-            hi |= u32::from(p[i + 32] < t[i + 32]) << i;
+    let n = row.len().min(thr.len());
+    let full = (n / 64).min(out.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: SSE2 is part of the x86_64 baseline; `pack64_sse2` reads exactly 64 bytes
+        // from each pointer, and `k * 64 + 64 <= n` holds for every `k < full`.
+        unsafe {
+            for (k, w) in out.iter_mut().enumerate().take(full) {
+                *w = pack64_sse2(row.as_ptr().add(k * 64), thr.as_ptr().add(k * 64));
+            }
         }
-        *w = u64::from(lo) | (u64::from(hi) << 32);
+    }
+    #[cfg(target_arch = "aarch64")]
+    {
+        // SAFETY: NEON is part of the aarch64 baseline; `pack64_neon` reads exactly 64 bytes
+        // from each pointer, and `k * 64 + 64 <= n` holds for every `k < full`.
+        unsafe {
+            for (k, w) in out.iter_mut().enumerate().take(full) {
+                *w = pack64_neon(row.as_ptr().add(k * 64), thr.as_ptr().add(k * 64));
+            }
+        }
+    }
+    #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+    {
+        pack_less_than_scalar(&row[..full * 64], &thr[..full * 64], &mut out[..full]);
     }
     if full < out.len() {
-        pack_less_than_scalar(&row[full * 64..], &thr[full * 64..], &mut out[full..]);
+        pack_less_than_scalar(&row[full * 64..n], &thr[full * 64..n], &mut out[full..]);
     }
+}
+
+/// 64 bytes of `p < t` as a bit mask (SSE2).
+///
+/// # Safety
+/// `p` and `t` must be valid for reading 64 bytes.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+unsafe fn pack64_sse2(p: *const u8, t: *const u8) -> u64 {
+    use std::arch::x86_64::*;
+    let mut out = 0u64;
+    for i in 0..4 {
+        // SAFETY: the caller guarantees 64 readable bytes; unaligned loads are allowed.
+        let (a, b) = unsafe {
+            (
+                _mm_loadu_si128(p.add(16 * i) as *const __m128i),
+                _mm_loadu_si128(t.add(16 * i) as *const __m128i),
+            )
+        };
+        // a >= b  <=>  max(a, b) == a (unsigned), so a < b is its complement.
+        let ge = _mm_cmpeq_epi8(_mm_max_epu8(a, b), a);
+        let lt = !(_mm_movemask_epi8(ge) as u32) & 0xFFFF;
+        out |= u64::from(lt) << (16 * i);
+    }
+    out
+}
+
+/// 64 bytes of `p < t` as a bit mask (NEON).
+///
+/// # Safety
+/// `p` and `t` must be valid for reading 64 bytes.
+#[cfg(target_arch = "aarch64")]
+#[inline]
+unsafe fn pack64_neon(p: *const u8, t: *const u8) -> u64 {
+    use std::arch::aarch64::*;
+    const W: [u8; 16] = [1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128];
+    let mut out = 0u64;
+    // SAFETY: the caller guarantees 64 readable bytes; W is 16 bytes.
+    unsafe {
+        let weights = vld1q_u8(W.as_ptr());
+        for i in 0..4 {
+            let a = vld1q_u8(p.add(16 * i));
+            let b = vld1q_u8(t.add(16 * i));
+            let m = vandq_u8(vcltq_u8(a, b), weights);
+            // Horizontal adds of each half give one byte of bits per half.
+            let lo = u64::from(vaddv_u8(vget_low_u8(m)));
+            let hi = u64::from(vaddv_u8(vget_high_u8(m)));
+            out |= (lo | (hi << 8)) << (16 * i);
+        }
+    }
+    out
 }
 
 /// Binarises frames; holds the per-tile buffers between frames.
@@ -198,6 +261,26 @@ pub struct Thresholder {
     colmin: Vec<u8>,
     colmax: Vec<u8>,
     thr_row: Vec<u8>,
+    /// Whether each tile's threshold was measured (not inherited).
+    measured: Vec<bool>,
+    /// Horizontal neighbourhood extremes of the tiles.
+    hmin: Vec<u8>,
+    hmax: Vec<u8>,
+}
+
+/// `out[i] = op(row[i - 1], row[i], row[i + 1])` (neighbours past the ends ignored); `out`
+/// must start as a copy of `row`.
+fn neighbour3(row: &[u8], out: &mut [u8], op: fn(u8, u8) -> u8) {
+    let n = row.len();
+    if n < 2 {
+        return;
+    }
+    for (o, &v) in out[1..].iter_mut().zip(&row[..n - 1]) {
+        *o = op(*o, v);
+    }
+    for (o, &v) in out[..n - 1].iter_mut().zip(&row[1..]) {
+        *o = op(*o, v);
+    }
 }
 
 impl Thresholder {
@@ -251,46 +334,88 @@ impl Thresholder {
             self.colmax.copy_from_slice(img.row(y0));
             for y in y0 + 1..y1 {
                 let r = img.row(y);
-                for ((mn, mx), &p) in self.colmin.iter_mut().zip(self.colmax.iter_mut()).zip(r) {
+                // Two simple loops vectorise; one loop updating both did not.
+                for (mn, &p) in self.colmin.iter_mut().zip(r) {
                     *mn = (*mn).min(p);
+                }
+                for (mx, &p) in self.colmax.iter_mut().zip(r) {
                     *mx = (*mx).max(p);
                 }
             }
-            for txi in 0..tx {
-                let x0 = txi * ts;
-                let x1 = (x0 + ts).min(w);
-                let mn = self.colmin[x0..x1].iter().copied().min().unwrap_or(255);
-                let mx = self.colmax[x0..x1].iter().copied().max().unwrap_or(0);
-                self.tmin[tyi * tx + txi] = mn;
-                self.tmax[tyi * tx + txi] = mx;
+            let row = tyi * tx..(tyi + 1) * tx;
+            for (t, c) in self.tmin[row.clone()]
+                .iter_mut()
+                .zip(self.colmin.chunks(ts))
+            {
+                *t = c.iter().copied().fold(255, u8::min);
+            }
+            for (t, c) in self.tmax[row].iter_mut().zip(self.colmax.chunks(ts)) {
+                *t = c.iter().copied().fold(0, u8::max);
             }
         }
 
-        // 2. Threshold from the 3x3-tile neighbourhood where it has contrast.
-        let (mut sum, mut n) = (0u64, 0u64);
+        // 2. Threshold from the 3x3-tile neighbourhood where it has contrast. The
+        //    neighbourhood extremes are separable: across each tile row, then down.
+        self.hmin.clear();
+        self.hmin.extend_from_slice(&self.tmin);
+        self.hmax.clear();
+        self.hmax.extend_from_slice(&self.tmax);
         for tyi in 0..ty {
-            for txi in 0..tx {
-                let (mut mn, mut mx) = (255u8, 0u8);
-                for ny in tyi.saturating_sub(1)..(tyi + 2).min(ty) {
-                    for nx in txi.saturating_sub(1)..(txi + 2).min(tx) {
-                        mn = mn.min(self.tmin[ny * tx + nx]);
-                        mx = mx.max(self.tmax[ny * tx + nx]);
+            let r = tyi * tx..(tyi + 1) * tx;
+            neighbour3(&self.tmin[r.clone()], &mut self.hmin[r.clone()], u8::min);
+            neighbour3(&self.tmax[r.clone()], &mut self.hmax[r], u8::max);
+        }
+        // Vertical pass, reusing tmin/tmax as the output.
+        self.tmin.copy_from_slice(&self.hmin);
+        self.tmax.copy_from_slice(&self.hmax);
+        for tyi in 0..ty {
+            let r = tyi * tx..(tyi + 1) * tx;
+            for adj in [tyi.wrapping_sub(1), tyi + 1] {
+                if adj < ty {
+                    let a = adj * tx..(adj + 1) * tx;
+                    for (o, &v) in self.tmin[r.clone()].iter_mut().zip(&self.hmin[a.clone()]) {
+                        *o = (*o).min(v);
+                    }
+                    for (o, &v) in self.tmax[r.clone()].iter_mut().zip(&self.hmax[a]) {
+                        *o = (*o).max(v);
                     }
                 }
-                let i = tyi * tx + txi;
-                if mx - mn >= cfg.min_contrast.max(1) {
-                    let t = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
-                    self.thr[i] = t;
-                    self.valid[i] = true;
-                    sum += u64::from(t);
-                    n += 1;
-                }
+            }
+        }
+        let (mut sum, mut n) = (0u64, 0u64);
+        let mc = cfg.min_contrast.max(1);
+        for (((t, v), &mn), &mx) in self
+            .thr
+            .iter_mut()
+            .zip(self.valid.iter_mut())
+            .zip(&self.tmin)
+            .zip(&self.tmax)
+        {
+            // Contrast, absolute and relative to the bright level: no marker circle is
+            // fainter than a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`).
+            if mx - mn >= mc && 4 * u16::from(mx - mn) >= u16::from(mx) {
+                let th = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
+                *t = th;
+                *v = true;
+                sum += u64::from(th);
+                n += 1;
             }
         }
 
         // 3. Flat tiles inherit from measured neighbours: a forward sweep (from the left and
         //    above), then a backward one (from the right and below).
+        self.measured.clone_from(&self.valid);
         self.fill_flat_tiles();
+        // A flat tile holds no edge: it is wholly dark (the inside of a large circle) or
+        // wholly bright, by where its level lies against the inherited threshold. Texture
+        // too faint to threshold so stays out of the labelling instead of splitting into
+        // thousands of specks.
+        for i in 0..tx * ty {
+            if !self.measured[i] {
+                let mid = (u16::from(self.tmin[i]) + u16::from(self.tmax[i])) / 2;
+                self.thr[i] = if mid < u16::from(self.thr[i]) { 255 } else { 0 };
+            }
+        }
 
         // 4. Compare every pixel with its tile's threshold.
         self.thr_row.resize(w, 0);
@@ -306,11 +431,7 @@ impl Thresholder {
                 pack_less_than(img.row(y), &self.thr_row, out.row_mut(y));
             }
         }
-        if n == 0 {
-            0
-        } else {
-            (sum / n) as u8
-        }
+        sum.checked_div(n).unwrap_or(0) as u8
     }
 
     fn fill_flat_tiles(&mut self) {
@@ -330,8 +451,8 @@ impl Thresholder {
                     s += u16::from(self.thr[i - tx]);
                     c += 1;
                 }
-                if c > 0 {
-                    self.thr[i] = (s / c) as u8;
+                if let Some(t) = s.checked_div(c) {
+                    self.thr[i] = t as u8;
                     self.valid[i] = true;
                 }
             }
@@ -351,10 +472,114 @@ impl Thresholder {
                     s += u16::from(self.thr[i + tx]);
                     c += 1;
                 }
-                if c > 0 {
-                    self.thr[i] = (s / c) as u8;
+                if let Some(t) = s.checked_div(c) {
+                    self.thr[i] = t as u8;
                     self.valid[i] = true;
                 }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, rng_seed: proptest::test_runner::RngSeed::Fixed(3), ..ProptestConfig::default() })]
+        #[test]
+        fn vector_kernel_is_bit_exact(row in proptest::collection::vec(any::<u8>(), 0..400), seed in any::<u8>()) {
+            let thr: Vec<u8> = row.iter().enumerate().map(|(i, _)| seed.wrapping_add((i * 37) as u8)).collect();
+            let words = row.len().div_ceil(64);
+            let mut a = vec![0u64; words];
+            let mut b = vec![0u64; words];
+            pack_less_than(&row, &thr, &mut a);
+            pack_less_than_scalar(&row, &thr, &mut b);
+            prop_assert_eq!(a, b);
+        }
+    }
+
+    #[test]
+    fn otsu_splits_two_levels() {
+        let mut h = [0u32; 256];
+        h[30] = 500;
+        h[31] = 500;
+        h[180] = 1000;
+        let t = otsu_from_histogram(&h);
+        assert!((31..180).contains(&t), "{t}");
+        assert_eq!(otsu_from_histogram(&[0; 256]), 0);
+    }
+
+    fn frame(w: usize, h: usize, f: impl Fn(usize, usize) -> u8) -> Vec<u8> {
+        (0..w * h).map(|i| f(i % w, i / w)).collect()
+    }
+
+    #[test]
+    fn adaptive_keeps_a_large_disc_solid_and_a_blank_wall_bright() {
+        // A 120 px disc (far larger than the 24 px tile neighbourhood) on a gradient.
+        let (w, h) = (320, 240);
+        let px = frame(w, h, |x, y| {
+            let d = ((x as f64 - 160.0).powi(2) + (y as f64 - 120.0).powi(2)).sqrt();
+            if d < 60.0 {
+                20
+            } else {
+                (120 + x / 4) as u8
+            }
+        });
+        let img = GrayView::new(&px, w, h).unwrap();
+        let mut t = Thresholder::default();
+        let mut bits = BitImage::default();
+        t.binarize(&img, &DetectorConfig::default(), &mut bits);
+        for (x, y) in [(160, 120), (110, 120), (200, 150), (160, 65)] {
+            assert!(bits.get(x, y), "disc pixel ({x}, {y}) not dark");
+        }
+        for (x, y) in [(10, 10), (300, 220), (20, 200), (160, 190)] {
+            assert!(!bits.get(x, y), "wall pixel ({x}, {y}) dark");
+        }
+    }
+
+    #[test]
+    fn adaptive_follows_a_shadow_edge() {
+        // Paper 200 | shadowed paper 90, with dots of ink 30 | 12 on both sides.
+        let (w, h) = (256, 128);
+        let px = frame(w, h, |x, y| {
+            let lit = x < 128;
+            let dot = ((x % 32) as i32 - 16).pow(2) + ((y % 32) as i32 - 16).pow(2) < 36;
+            match (lit, dot) {
+                (true, true) => 30,
+                (true, false) => 200,
+                (false, true) => 12,
+                (false, false) => 90,
+            }
+        });
+        let img = GrayView::new(&px, w, h).unwrap();
+        let mut t = Thresholder::default();
+        let mut bits = BitImage::default();
+        t.binarize(&img, &DetectorConfig::default(), &mut bits);
+        assert!(
+            bits.get(16, 16) && bits.get(176, 48),
+            "dots on both sides are dark"
+        );
+        assert!(
+            !bits.get(8, 8) && !bits.get(200, 8),
+            "paper on both sides is bright"
+        );
+        // The global threshold would lose the shadowed paper to the dark class.
+        t.binarize(&img, &DetectorConfig::seed(), &mut bits);
+        assert!(bits.get(200, 8));
+    }
+
+    #[test]
+    fn tiny_and_empty_frames() {
+        let mut t = Thresholder::default();
+        let mut bits = BitImage::default();
+        for (w, h) in [(0, 0), (1, 1), (1, 9), (65, 1), (3, 2)] {
+            let px = vec![7u8; w * h];
+            let img = GrayView::new(&px, w, h).unwrap();
+            for cfg in [DetectorConfig::default(), DetectorConfig::seed()] {
+                t.binarize(&img, &cfg, &mut bits);
+                assert_eq!((bits.width(), bits.height()), (w, h));
             }
         }
     }
