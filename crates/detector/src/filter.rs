@@ -36,6 +36,10 @@ pub struct Candidate {
     pub ink: f64,
     /// Paper level (median of the surround ring).
     pub paper: f64,
+    /// Darkness mass: the sum over the window of `paper - pixel` (grey levels x pixels).
+    /// Blur spreads the darkness but keeps its sum, so `darkness / (paper - ink)` is the
+    /// circle's area however blurred, given the true ink level.
+    pub darkness: f64,
     /// Whether [`refine`] measured it.
     pub refined: bool,
 }
@@ -55,6 +59,14 @@ pub const MIN_RELATIVE_CONTRAST: f64 = 0.25;
 /// Candidates with a semi-major axis up to this many pixels are refined when selected;
 /// larger ones only when a hypothesis uses them.
 pub const EAGER_REFINE_SEMI_AXIS: f64 = 8.0;
+
+/// Radius of the refinement window, in units of the circle's radius. TL, the largest
+/// circle, is only a third of its radius from the square's edge: a window reaching past it
+/// would take in whatever lies behind an unbordered print and pull the centre towards it.
+pub const WINDOW_SCALE: f64 = 1.25;
+
+/// Radius of the white-surround ring, in units of the circle's radius (same reason).
+pub const RING_SCALE: f64 = 1.35;
 
 /// Number of samples on the surround ring.
 const RING: usize = 16;
@@ -180,7 +192,7 @@ impl CandidateFilter {
         }
         // White-surround ring just outside the ellipse.
         let mut ring = [0.0; RING];
-        let (ra, rb) = (1.35 * a + 0.8, 1.35 * bb + 0.8);
+        let (ra, rb) = (RING_SCALE * a + 0.7, RING_SCALE * bb + 0.7);
         for (r, d) in ring.iter_mut().zip(&self.dirs) {
             let p = at(ra * d[0], rb * d[1]);
             *r = img.sample(p[0], p[1])?;
@@ -206,7 +218,7 @@ impl CandidateFilter {
         if a <= EAGER_REFINE_SEMI_AXIS {
             // Small blobs lose most to the opening and the tile threshold, and cost little to
             // re-measure: refine them now, so the pair tests see their true shape.
-            return refine(img, c, (a, bb, angle), ink, paper);
+            return refine(img, c, (a, bb, angle), (ink, paper), WINDOW_SCALE);
         }
         Some(Candidate {
             center: c,
@@ -217,26 +229,29 @@ impl CandidateFilter {
             angle,
             ink,
             paper,
+            darkness: b.area as f64 * (paper - ink),
             refined: false,
         })
     }
 }
 
-/// Re-measures a circle around `c` on the grey levels: darkness-weighted centroid, and the
-/// ellipse of the pixels darker than the midpoint of `ink` and `paper`, within an elliptical
-/// window 1.5 times the blob's ellipse (plus a pixel).
+/// Re-measures a circle around `c` on the grey levels: darkness-weighted centroid, darkness
+/// mass, and the ellipse of the pixels darker than the midpoint of `ink` and
+/// `paper`, within an elliptical
+/// window `scale` times the ellipse with semi-axes `a`, `b` (plus half a pixel);
+/// [`WINDOW_SCALE`] for a circle the labelling found.
 pub fn refine(
     img: &GrayView<'_>,
     c: [f64; 2],
     (a, b, angle): (f64, f64, f64),
-    ink: f64,
-    paper: f64,
+    (ink, paper): (f64, f64),
+    scale: f64,
 ) -> Option<Candidate> {
     let contrast = paper - ink;
     if !is_positive(contrast) {
         return None;
     }
-    let (wa, wb) = (1.5 * a + 1.0, 1.5 * b + 1.0);
+    let (wa, wb) = (scale * a + 0.5, scale * b + 0.5);
     let (cs, sn) = (angle.cos(), angle.sin());
     let ext = wa; // wa >= wb
     let x0 = (c[0] - ext).floor().max(0.0) as usize;
@@ -262,7 +277,7 @@ pub fn refine(
                 continue;
             }
             let i = f64::from(p);
-            let wgt = ((paper - i) * inv_contrast).clamp(0.0, 1.0);
+            let wgt = ((paper - i) * inv_contrast).max(0.0);
             sw += wgt;
             swx += wgt * dx;
             swy += wgt * dy;
@@ -294,6 +309,7 @@ pub fn refine(
     Some(Candidate {
         center,
         cov,
+        darkness: sw * cell * contrast,
         area: n * cell,
         major: 4.0 * l1.sqrt(),
         minor: 4.0 * l2.sqrt(),

@@ -19,7 +19,7 @@
 //!    paper points must be bright; only the image edge may hide circles.
 
 use crate::detection::{CircleObservation, Detection, Fit};
-use crate::filter::{refine, Candidate};
+use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
     apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm, sub, sym2_pow,
     Affine, M2,
@@ -32,6 +32,9 @@ use std::f64::consts::PI;
 /// taken for it (first from the pair's map, then from the refitted one).
 const MATCH_UNITS: f64 = 0.9;
 const MATCH_UNITS_REFIT: f64 = 0.6;
+/// Window of the re-measurement of a circle that the map predicts but no candidate
+/// matched, in units of the predicted radius.
+const RECOVER_WINDOW_SCALE: f64 = 1.5;
 /// Relative tolerance on the whitened pair distance.
 const PAIR_DISTANCE_TOL: f64 = 0.22;
 
@@ -159,8 +162,8 @@ impl Recognizer {
             img,
             c.center,
             (c.major / 2.0, c.minor / 2.0, c.angle),
-            c.ink,
-            c.paper,
+            (c.ink, c.paper),
+            WINDOW_SCALE,
         );
         self.refined[m] = Some(r);
         r
@@ -296,12 +299,17 @@ impl Recognizer {
                 }
                 continue;
             }
-            // It must be there: measure it on the grey levels at the predicted place.
-            let dark = img.sample(pred[0], pred[1])?;
-            if dark > ink + 0.5 * (paper - ink) {
+            // It must be there: dark at the predicted centre, and, measured on the grey levels
+            // in a wider window (the prediction is approximate), holding at least half the
+            // darkness of a circle of the predicted size (blur does not change that sum).
+            if img.sample(pred[0], pred[1])? > ink + 0.5 * (paper - ink) {
                 return None;
             }
-            let got = refine(img, pred, (sa, sb, ang), ink, paper)?;
+            let got = refine(img, pred, (sa, sb, ang), (ink, paper), RECOVER_WINDOW_SCALE)?;
+            let expected = PI * sa * sb * (paper - ink);
+            if got.darkness < 0.5 * expected {
+                return None;
+            }
             let inv = inv2(&j)?;
             if norm(mul2(&inv, sub(got.center, pred))) > MATCH_UNITS_REFIT {
                 return None;
@@ -326,11 +334,18 @@ impl Recognizer {
                 return None;
             }
         }
-        // Whitened ellipse anisotropy allowed: looser for small circles and with more circles.
-        let round_tol = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
 
-        // Every circle's size must agree with one scale.
+        // Every circle's size must agree with one scale. Sizes come from the darkness, which
+        // blur spreads without changing its sum: the area is the darkness over the marker's
+        // ink contrast (the darkest circle's, as blur greys a small circle's centre).
+        let ink_m = h
+            .circles
+            .iter()
+            .flatten()
+            .map(|c| c.ink)
+            .fold(f64::INFINITY, f64::min);
         let mut logs = [0.0; 4];
+        let mut diam = [0.0; 4];
         let mut nl = 0;
         for role in Role::ALL {
             let Some(c) = h.circles[role.index()] else {
@@ -341,29 +356,32 @@ impl Recognizer {
             if det_j <= 0.0 {
                 return None; // mirrored or folded
             }
-            let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_j;
-            logs[nl] = (c.area / pred_area).ln();
+            let rho = role.diameter() / 2.0;
+            let pred_area = PI * rho * rho * det_j;
+            let area = c.darkness / (c.paper - ink_m).max(1.0);
+            if !is_positive(area) {
+                return None;
+            }
+            logs[nl] = (area / pred_area).ln();
+            let inv = inv2(&j)?;
+            diam[nl] = c.diameter();
             nl += 1;
             // Its ellipse must have the shape the map predicts: whitened by the map, the
-            // circle's covariance is round.
-            let inv = inv2(&j)?;
+            // circle's covariance is round (strictly so for two circles, the weakest case).
+            let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
             let m = congruence(&inv, c.cov);
             let (m1, m2, _) = crate::geometry::eig_sym2(m);
-            if !is_positive(m2)
-                || (m1 / m2).sqrt() > round_tol.0 + round_tol.1 / c.diameter().max(1.0)
-            {
+            if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / c.diameter().max(1.0) {
                 return None;
             }
         }
         let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
         let mut size_dev: f64 = 0.0;
-        for (idx, role) in Role::ALL
-            .iter()
-            .filter(|r| h.circles[r.index()].is_some())
-            .enumerate()
-        {
-            let c = h.circles[role.index()]?;
-            let allowed = 0.25 + 2.0 / c.diameter().max(1.0);
+        for (idx, d) in diam[..nl].iter().enumerate() {
+            // Log-area tolerance: 0.18 for measurement and perspective, plus a pixel of
+            // diameter error (log area error 2/D per pixel, halved: errors are rarely a full
+            // pixel on every circle).
+            let allowed = 0.18 + 1.2 / d.max(1.0);
             let dev = (logs[idx] - mean_log).abs();
             if dev > allowed {
                 return None;
