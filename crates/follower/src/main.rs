@@ -1,1 +1,57 @@
-fn main() {}
+//! # follower
+//!
+//! The `follower` command-line tool, and later the on-robot daemon. Today it runs the marker
+//! detector on recorded frames (`detect`, `bench`), prints the marker (`marker`), checks
+//! configuration files (`check-config`) and renders synthetic test sequences (`render`). The live loop (`run`), the closed-loop simulator
+//! (`sim`), recording (`record`) and the lockstep bridge (`step`) arrive with later issues.
+//!
+//! One module per job: [`cli`] holds the raw arguments, [`config`] the configuration file,
+//! [`setup`] the resolved detector settings, and each subcommand has its own module. Errors
+//! become exit codes here and nowhere else: 2 for bad usage, configuration or input, 1 for a
+//! failure while running, 0 when stdout's reader goes away.
+
+mod bench;
+mod check_config;
+mod cli;
+mod config;
+mod detect;
+mod error;
+mod inputs;
+mod marker_svg;
+mod output;
+mod render;
+mod report;
+mod setup;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use crate::cli::{Cli, Command};
+use crate::error::CliError;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Detect(args) => detect::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Marker(args) => marker_svg::run(args),
+        Command::CheckConfig(args) => check_config::run(args),
+        Command::Render(args) => render::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            match &e {
+                CliError::Usage(lines) => {
+                    for line in lines {
+                        eprintln!("error: {line}");
+                    }
+                }
+                CliError::Runtime(err) => eprintln!("error: {err:#}"),
+                CliError::OutputClosed => {}
+            }
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -1,0 +1,37 @@
+//! `follower check-config FILE`: exit 0 for a valid file; otherwise one
+//! `error: <key>: <problem>` line per problem (all of them) and exit 2.
+
+use follower_detector::{ShapeMode, ThresholdMode};
+
+use crate::cli::CheckConfigArgs;
+use crate::config::Config;
+use crate::error::CliError;
+
+/// Runs `follower check-config`.
+pub fn run(args: &CheckConfigArgs) -> Result<(), CliError> {
+    let config = Config::load(&args.file)
+        .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))?;
+    let camera = match config.camera {
+        Some(c) => format!(
+            "camera {}x{} fx {} fy {} cx {} cy {}",
+            c.width, c.height, c.intrinsics.fx, c.intrinsics.fy, c.intrinsics.cx, c.intrinsics.cy
+        ),
+        None => "camera from flags or per-frame defaults".to_string(),
+    };
+    let d = &config.detector;
+    let threshold = match d.threshold {
+        ThresholdMode::Adaptive => "adaptive",
+        ThresholdMode::Otsu => "otsu",
+    };
+    let shape = match d.shape {
+        ShapeMode::Ellipse => "ellipse",
+        ShapeMode::BoundingBox => "bbox",
+    };
+    println!(
+        "{}: ok (detector preset {} with threshold {threshold}, shape {shape}; marker {} m; {camera})",
+        args.file.display(),
+        config.preset.name(),
+        config.marker_size_m
+    );
+    Ok(())
+}

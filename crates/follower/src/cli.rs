@@ -1,0 +1,180 @@
+//! The raw command line, as clap parses it. Nothing here is validated beyond its type: the
+//! subcommand modules turn these values into checked settings.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// follower: makes a robot follow a printed four-circle marker.
+#[derive(Debug, Parser)]
+#[command(name = "follower", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Find the marker in image files; one JSON line per frame on stdout.
+    Detect(DetectArgs),
+    /// Time the detector alone on frames preloaded into memory; one JSON object on stdout.
+    Bench(BenchArgs),
+    /// Write a print-accurate SVG of the marker.
+    Marker(MarkerArgs),
+    /// Check a configuration file: exit 0 if valid, else `error: <key>: <problem>` lines and
+    /// exit 2.
+    CheckConfig(CheckConfigArgs),
+    /// Render a short synthetic sequence (PNG frames and truth.jsonl) with the scene
+    /// renderer: the marker walking across a cluttered room.
+    Render(RenderArgs),
+}
+
+/// Candidate-finding backend of the detector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// Connected components (threshold, opening, labelling).
+    Cc,
+    /// Hough circle transform (not available yet).
+    Hough,
+}
+
+/// Options shared by `detect` and `bench`.
+#[derive(Debug, Args)]
+pub struct DetectorArgs {
+    /// Configuration file (TOML); its camera, marker and detector settings apply unless a
+    /// flag overrides them.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Focal length along x, pixels [default: --fy if given, else camera.fx of --config, else
+    /// 604].
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
+    pub fx: Option<f64>,
+    /// Focal length along y, pixels [default: --fx if given, else camera.fy of --config, else
+    /// 604].
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
+    pub fy: Option<f64>,
+    /// Principal point x, pixels [default: camera.cx of --config, else half the frame width].
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
+    pub cx: Option<f64>,
+    /// Principal point y, pixels [default: camera.cy of --config, else half the frame
+    /// height].
+    #[arg(long, value_name = "PX", allow_negative_numbers = true)]
+    pub cy: Option<f64>,
+    /// Side of the marker's white square, metres [default: marker.size_m of --config, else
+    /// 0.096].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub marker_size: Option<f64>,
+    /// Candidate backend.
+    #[arg(long, value_enum, default_value_t = Backend::Cc)]
+    pub backend: Backend,
+    /// Treat the inputs as one video sequence and track the marker (not available yet).
+    #[arg(long)]
+    pub track: bool,
+}
+
+/// `follower detect`.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// Detector settings.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
+    /// Image files or directories of them (taken sorted by name), in this order.
+    #[arg(required = true, value_name = "PATH")]
+    pub paths: Vec<PathBuf>,
+}
+
+/// `follower bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Detector settings.
+    #[command(flatten)]
+    pub detector: DetectorArgs,
+    /// Timed passes over all frames [default: enough for 2 s, at least 3].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub iterations: Option<u32>,
+    /// Image files or directories of them (taken sorted by name), in this order.
+    #[arg(required = true, value_name = "PATH")]
+    pub paths: Vec<PathBuf>,
+}
+
+/// `follower marker`.
+#[derive(Debug, Args)]
+pub struct MarkerArgs {
+    /// Side of the marker's white square, millimetres.
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 96.0,
+        allow_negative_numbers = true
+    )]
+    pub size_mm: f64,
+    /// Write the SVG here instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// `follower check-config`.
+#[derive(Debug, Args)]
+pub struct CheckConfigArgs {
+    /// The TOML file to check.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+}
+
+/// `follower render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Directory to write the frames (0000.png, ...) and truth.jsonl into (created if
+    /// missing; existing files of the same names are overwritten).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of frames.
+    #[arg(long, value_name = "N", default_value_t = 40, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub count: u32,
+    /// Seed of the room's clutter and the camera noise.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn parses_the_design_md_command_line() {
+        let cli = Cli::try_parse_from([
+            "follower",
+            "detect",
+            "--fx",
+            "604",
+            "--fy",
+            "604",
+            "--cx",
+            "320",
+            "--cy",
+            "240",
+            "--marker-size",
+            "0.3",
+            "a.png",
+            "dir",
+        ])
+        .unwrap();
+        let Command::Detect(d) = cli.command else {
+            panic!("not detect")
+        };
+        assert_eq!(d.detector.fx, Some(604.0));
+        assert_eq!(d.detector.marker_size, Some(0.3));
+        assert_eq!(d.detector.backend, Backend::Cc);
+        assert_eq!(d.paths, [PathBuf::from("a.png"), PathBuf::from("dir")]);
+        assert!(Cli::try_parse_from(["follower", "detect"]).is_err());
+        assert!(Cli::try_parse_from(["follower", "bench", "--iterations", "0", "x"]).is_err());
+    }
+}

@@ -1,0 +1,635 @@
+//! The configuration file: TOML parsed raw with serde, then validated into a typed [`Config`].
+//!
+//! Parsing never stops at the first problem: unknown sections and keys, values of the wrong
+//! type and values out of range are all collected as [`ConfigIssue`]s, each naming its key
+//! (`detector.min_axis_ratio`), so that `follower check-config` can list every one of them.
+//!
+//! Today the file has `[camera]`, `[marker]` and `[detector]`; the motor and control sections
+//! arrive with their issues. Every key is optional: a missing key takes its default.
+
+use std::fmt;
+use std::path::Path;
+
+use follower_detector::marker::DEFAULT_MARKER_SIZE_M;
+use follower_detector::{DetectorConfig, Intrinsics, ShapeMode, ThresholdMode};
+use serde::de::{DeserializeOwned, Deserializer, Error as _, Visitor};
+use serde::Deserialize;
+
+/// Default focal length, pixels (the thesis' calibration of the Pi camera at 640x480).
+pub const DEFAULT_FOCAL_PX: f64 = 604.0;
+/// Default frame width of `[camera]`.
+pub const DEFAULT_WIDTH: usize = 640;
+/// Default frame height of `[camera]`.
+pub const DEFAULT_HEIGHT: usize = 480;
+/// Largest frame side accepted in `[camera]`.
+pub const MAX_SIDE: i64 = 16384;
+/// Largest marker side accepted, metres.
+pub const MAX_MARKER_SIZE_M: f64 = 10.0;
+
+/// One problem in a configuration, named by its key.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigIssue {
+    /// Dotted key (`camera.fx`), a section name, or the file for a syntax error.
+    pub key: String,
+    /// What is wrong.
+    pub problem: String,
+}
+
+impl ConfigIssue {
+    fn new(key: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+impl fmt::Display for ConfigIssue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.key, self.problem)
+    }
+}
+
+/// Which detector settings the `[detector]` keys start from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// [`DetectorConfig::default`]: adaptive threshold, ellipse shape test.
+    #[default]
+    Default,
+    /// [`DetectorConfig::seed`]: the thesis' Otsu threshold and bounding-box ratio test.
+    Seed,
+}
+
+impl Preset {
+    /// The detector settings of this preset.
+    pub fn detector_config(self) -> DetectorConfig {
+        match self {
+            Preset::Default => DetectorConfig::default(),
+            Preset::Seed => DetectorConfig::seed(),
+        }
+    }
+
+    /// Name as written in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Default => "default",
+            Preset::Seed => "seed",
+        }
+    }
+}
+
+/// The camera of `[camera]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraConfig {
+    /// Frame width the intrinsics are for, pixels.
+    pub width: usize,
+    /// Frame height the intrinsics are for, pixels.
+    pub height: usize,
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+}
+
+/// A validated configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// The camera, if the file has a `[camera]` section.
+    pub camera: Option<CameraConfig>,
+    /// Side of the marker's white square, metres.
+    pub marker_size_m: f64,
+    /// The preset the detector settings started from.
+    pub preset: Preset,
+    /// Detector settings, already validated by the detector's own rules.
+    pub detector: DetectorConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            camera: None,
+            marker_size_m: DEFAULT_MARKER_SIZE_M,
+            preset: Preset::Default,
+            detector: DetectorConfig::default(),
+        }
+    }
+}
+
+impl Config {
+    /// Reads and validates the file at `path`.
+    pub fn load(path: &Path) -> Result<Config, Vec<ConfigIssue>> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            vec![ConfigIssue::new(
+                path.display().to_string(),
+                format!("cannot read: {e}"),
+            )]
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML `text`; `origin` names the text in syntax errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Config, Vec<ConfigIssue>> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| {
+            vec![ConfigIssue::new(
+                origin,
+                format!("invalid TOML{}: {}", location(text, e.span()), e.message()),
+            )]
+        })?;
+        let mut issues = Vec::new();
+        let has_camera = matches!(table.get("camera"), Some(toml::Value::Table(_)));
+        strip_unknown::<RawConfig>(&mut table, "", &mut issues);
+        let mut section = |name: &str| -> toml::Table {
+            match table.remove(name) {
+                None => toml::Table::new(),
+                Some(toml::Value::Table(mut t)) => {
+                    match name {
+                        "camera" => strip_unknown::<RawCamera>(&mut t, name, &mut issues),
+                        "marker" => strip_unknown::<RawMarker>(&mut t, name, &mut issues),
+                        _ => strip_unknown::<RawDetector>(&mut t, name, &mut issues),
+                    }
+                    t
+                }
+                Some(other) => {
+                    issues.push(ConfigIssue::new(
+                        name,
+                        format!("must be a table ([{name}]), got {}", other.type_str()),
+                    ));
+                    toml::Table::new()
+                }
+            }
+        };
+        let (camera_t, marker_t, detector_t) =
+            (section("camera"), section("marker"), section("detector"));
+        let raw = RawConfig {
+            camera: deserialize_section(camera_t, "camera", &mut issues),
+            marker: deserialize_section(marker_t, "marker", &mut issues),
+            detector: deserialize_section(detector_t, "detector", &mut issues),
+        };
+        let config = raw.validate(has_camera, &mut issues);
+        if issues.is_empty() {
+            Ok(config)
+        } else {
+            Err(issues)
+        }
+    }
+}
+
+/// " at line L, column C" for a byte span of `text`, or nothing.
+fn location(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    let Some(span) = span else {
+        return String::new();
+    };
+    let before = &text[..span.start.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!(" at line {line}, column {column}")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Raw schema. Each section is a serde struct with `deny_unknown_fields`; every field is a
+// `Checked<T>`, which keeps a wrong-typed value's error instead of aborting the parse. Unknown
+// keys are found and reported (all of them) before deserialising, from the struct's own field
+// list, so the schema is written once.
+
+/// The file's top level.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    #[serde(default)]
+    camera: RawCamera,
+    #[serde(default)]
+    marker: RawMarker,
+    #[serde(default)]
+    detector: RawDetector,
+}
+
+/// `[camera]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCamera {
+    width: Option<Checked<i64>>,
+    height: Option<Checked<i64>>,
+    fx: Option<Checked<f64>>,
+    fy: Option<Checked<f64>>,
+    cx: Option<Checked<f64>>,
+    cy: Option<Checked<f64>>,
+}
+
+/// `[marker]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMarker {
+    size_m: Option<Checked<f64>>,
+}
+
+/// `[detector]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDetector {
+    preset: Option<Checked<Preset>>,
+    threshold: Option<Checked<RawThreshold>>,
+    shape: Option<Checked<RawShape>>,
+    min_diameter_px: Option<Checked<f64>>,
+    max_diameter_px: Option<Checked<f64>>,
+    min_axis_ratio: Option<Checked<f64>>,
+    min_contrast: Option<Checked<i64>>,
+    tile_size: Option<Checked<i64>>,
+    opening: Option<Checked<bool>>,
+    allow_two_circles: Option<Checked<bool>>,
+}
+
+/// `detector.threshold`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum RawThreshold {
+    Adaptive,
+    Otsu,
+}
+
+/// `detector.shape`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum RawShape {
+    Ellipse,
+    Bbox,
+}
+
+/// A value deserialised leniently: a wrong type becomes a kept error message.
+#[derive(Debug)]
+struct Checked<T>(Result<T, String>);
+
+impl<'de, T: DeserializeOwned> Deserialize<'de> for Checked<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let value = toml::Value::deserialize(d)?;
+        Ok(Checked(
+            T::deserialize(value).map_err(|e| e.message().to_string()),
+        ))
+    }
+}
+
+/// Takes a present, well-typed value; records the type error of a wrong one.
+fn take<T>(v: Option<Checked<T>>, key: &str, issues: &mut Vec<ConfigIssue>) -> Option<T> {
+    match v?.0 {
+        Ok(x) => Some(x),
+        Err(problem) => {
+            issues.push(ConfigIssue::new(key, problem));
+            None
+        }
+    }
+}
+
+/// Deserialises one section (unknown keys already removed); a failure, which `Checked` fields
+/// make unexpected, is reported against the section.
+fn deserialize_section<T: DeserializeOwned + Default>(
+    table: toml::Table,
+    name: &str,
+    issues: &mut Vec<ConfigIssue>,
+) -> T {
+    T::deserialize(toml::Value::Table(table)).unwrap_or_else(|e| {
+        issues.push(ConfigIssue::new(name, e.message().to_string()));
+        T::default()
+    })
+}
+
+/// Removes (and reports) the keys of `table` that `T` does not have.
+fn strip_unknown<T: DeserializeOwned>(
+    table: &mut toml::Table,
+    section: &str,
+    issues: &mut Vec<ConfigIssue>,
+) {
+    let known = field_names::<T>();
+    let unknown: Vec<String> = table
+        .keys()
+        .filter(|k| !known.contains(&k.as_str()))
+        .cloned()
+        .collect();
+    for key in unknown {
+        table.remove(&key);
+        let (path, what) = if section.is_empty() {
+            (key, "section")
+        } else {
+            (format!("{section}.{key}"), "key")
+        };
+        issues.push(ConfigIssue::new(
+            path,
+            format!("unknown {what} (expected one of: {})", known.join(", ")),
+        ));
+    }
+}
+
+/// The field names of a serde struct, read from its derived `Deserialize`.
+fn field_names<T: DeserializeOwned>() -> &'static [&'static str] {
+    struct Introspect<'a>(&'a mut &'static [&'static str]);
+    impl<'de> Deserializer<'de> for Introspect<'_> {
+        type Error = serde::de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(Self::Error::custom("not a struct"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _name: &'static str,
+            fields: &'static [&'static str],
+            _visitor: V,
+        ) -> Result<V::Value, Self::Error> {
+            *self.0 = fields;
+            Err(Self::Error::custom("field names read"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+    let mut fields: &'static [&'static str] = &[];
+    let _ = T::deserialize(Introspect(&mut fields));
+    fields
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation.
+
+impl RawConfig {
+    fn validate(self, has_camera: bool, issues: &mut Vec<ConfigIssue>) -> Config {
+        let camera = has_camera.then(|| self.camera.validate(issues));
+        let marker_size_m = match take(self.marker.size_m, "marker.size_m", issues) {
+            None => DEFAULT_MARKER_SIZE_M,
+            Some(s) if s.is_finite() && s > 0.0 && s <= MAX_MARKER_SIZE_M => s,
+            Some(s) => {
+                issues.push(ConfigIssue::new(
+                    "marker.size_m",
+                    format!("must be in metres, above 0 and at most {MAX_MARKER_SIZE_M}, got {s}"),
+                ));
+                DEFAULT_MARKER_SIZE_M
+            }
+        };
+        let (preset, detector) = self.detector.validate(issues);
+        Config {
+            camera,
+            marker_size_m,
+            preset,
+            detector,
+        }
+    }
+}
+
+impl RawCamera {
+    fn validate(self, issues: &mut Vec<ConfigIssue>) -> CameraConfig {
+        let mut side = |v, key: &str, default: usize| match take(v, key, issues) {
+            None => default,
+            Some(n) if (1..=MAX_SIDE).contains(&n) => n as usize,
+            Some(n) => {
+                issues.push(ConfigIssue::new(
+                    key,
+                    format!("must be a whole number of pixels in 1..={MAX_SIDE}, got {n}"),
+                ));
+                default
+            }
+        };
+        let width = side(self.width, "camera.width", DEFAULT_WIDTH);
+        let height = side(self.height, "camera.height", DEFAULT_HEIGHT);
+
+        let mut focal = |v: Option<Checked<f64>>, key: &str| {
+            let f = take(v, key, issues)?;
+            if f.is_finite() && f > 0.0 {
+                Some(f)
+            } else {
+                issues.push(ConfigIssue::new(
+                    key,
+                    format!("must be a positive focal length in pixels, got {f}"),
+                ));
+                None
+            }
+        };
+        let fx = focal(self.fx, "camera.fx");
+        let fy = focal(self.fy, "camera.fy");
+        let fx_final = fx.or(fy).unwrap_or(DEFAULT_FOCAL_PX);
+        let fy_final = fy.or(fx).unwrap_or(DEFAULT_FOCAL_PX);
+
+        let mut principal = |v: Option<Checked<f64>>, key: &str, size: usize| {
+            let default = size as f64 / 2.0;
+            match take(v, key, issues) {
+                None => default,
+                Some(c) if c.is_finite() && (0.0..=size as f64).contains(&c) => c,
+                Some(c) => {
+                    let dim = if key.ends_with("cx") {
+                        "width"
+                    } else {
+                        "height"
+                    };
+                    issues.push(ConfigIssue::new(
+                        key,
+                        format!("must lie in the frame, 0..={size} (camera.{dim}), got {c}"),
+                    ));
+                    default
+                }
+            }
+        };
+        let cx = principal(self.cx, "camera.cx", width);
+        let cy = principal(self.cy, "camera.cy", height);
+        CameraConfig {
+            width,
+            height,
+            intrinsics: Intrinsics {
+                fx: fx_final,
+                fy: fy_final,
+                cx,
+                cy,
+            },
+        }
+    }
+}
+
+impl RawDetector {
+    fn validate(self, issues: &mut Vec<ConfigIssue>) -> (Preset, DetectorConfig) {
+        let preset = take(self.preset, "detector.preset", issues).unwrap_or_default();
+        let base = preset.detector_config();
+        let mut c = base;
+        if let Some(t) = take(self.threshold, "detector.threshold", issues) {
+            c.threshold = match t {
+                RawThreshold::Adaptive => ThresholdMode::Adaptive,
+                RawThreshold::Otsu => ThresholdMode::Otsu,
+            };
+        }
+        if let Some(s) = take(self.shape, "detector.shape", issues) {
+            c.shape = match s {
+                RawShape::Ellipse => ShapeMode::Ellipse,
+                RawShape::Bbox => ShapeMode::BoundingBox,
+            };
+        }
+        if let Some(v) = take(self.min_diameter_px, "detector.min_diameter_px", issues) {
+            c.min_diameter_px = v;
+        }
+        if let Some(v) = take(self.max_diameter_px, "detector.max_diameter_px", issues) {
+            c.max_diameter_px = v;
+        }
+        if let Some(v) = take(self.min_axis_ratio, "detector.min_axis_ratio", issues) {
+            c.min_axis_ratio = v;
+        }
+        if let Some(v) = take(self.min_contrast, "detector.min_contrast", issues) {
+            match u8::try_from(v) {
+                Ok(v) => c.min_contrast = v,
+                Err(_) => issues.push(ConfigIssue::new(
+                    "detector.min_contrast",
+                    format!("must be a grey-level difference in 0..=255, got {v}"),
+                )),
+            }
+        }
+        if let Some(v) = take(self.tile_size, "detector.tile_size", issues) {
+            match usize::try_from(v) {
+                Ok(v) => c.tile_size = v,
+                Err(_) => issues.push(ConfigIssue::new(
+                    "detector.tile_size",
+                    format!("must be a whole number of pixels, got {v}"),
+                )),
+            }
+        }
+        if let Some(v) = take(self.opening, "detector.opening", issues) {
+            c.opening = v;
+        }
+        if let Some(v) = take(self.allow_two_circles, "detector.allow_two_circles", issues) {
+            c.allow_two_circles = v;
+        }
+        // The detector's own rules decide the ranges. They report the first bad key; put that
+        // key back to the preset's value and ask again, until all are found.
+        let mut reported: Vec<&'static str> = Vec::new();
+        while let Err(e) = c.validate() {
+            if reported.contains(&e.key) || !reset_key(&mut c, &base, e.key) {
+                issues.push(ConfigIssue::new(format!("detector.{}", e.key), e.problem));
+                break;
+            }
+            issues.push(ConfigIssue::new(format!("detector.{}", e.key), e.problem));
+            reported.push(e.key);
+        }
+        (preset, c)
+    }
+}
+
+/// Puts `key` of `c` back to its value in `base`; false for a key this module does not know.
+fn reset_key(c: &mut DetectorConfig, base: &DetectorConfig, key: &str) -> bool {
+    match key {
+        "threshold" => c.threshold = base.threshold,
+        "shape" => c.shape = base.shape,
+        "min_diameter_px" => c.min_diameter_px = base.min_diameter_px,
+        "max_diameter_px" => c.max_diameter_px = base.max_diameter_px,
+        "min_axis_ratio" => c.min_axis_ratio = base.min_axis_ratio,
+        "min_contrast" => c.min_contrast = base.min_contrast,
+        "tile_size" => c.tile_size = base.tile_size,
+        "opening" => c.opening = base.opening,
+        "allow_two_circles" => c.allow_two_circles = base.allow_two_circles,
+        _ => return false,
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keys(text: &str) -> Vec<String> {
+        Config::parse(text, "t.toml")
+            .unwrap_err()
+            .into_iter()
+            .map(|i| i.key)
+            .collect()
+    }
+
+    #[test]
+    fn empty_file_is_the_defaults() {
+        assert_eq!(Config::parse("", "t").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn field_lists_are_read_from_the_schema() {
+        assert_eq!(field_names::<RawConfig>(), ["camera", "marker", "detector"]);
+        assert_eq!(field_names::<RawMarker>(), ["size_m"]);
+        assert_eq!(field_names::<RawDetector>().len(), 10);
+    }
+
+    #[test]
+    fn full_file_maps_onto_typed_settings() {
+        let c = Config::parse(
+            r#"
+            [camera]
+            width = 1280
+            height = 720
+            fx = 900
+            cy = 300.5
+            [marker]
+            size_m = 0.2
+            [detector]
+            preset = "seed"
+            shape = "ellipse"
+            min_contrast = 30
+            tile_size = 16
+            opening = false
+            "#,
+            "t",
+        )
+        .unwrap();
+        let cam = c.camera.unwrap();
+        assert_eq!((cam.width, cam.height), (1280, 720));
+        assert_eq!(
+            cam.intrinsics,
+            Intrinsics {
+                fx: 900.0,
+                fy: 900.0,
+                cx: 640.0,
+                cy: 300.5
+            }
+        );
+        assert_eq!(c.marker_size_m, 0.2);
+        assert_eq!(c.preset, Preset::Seed);
+        assert_eq!(c.detector.threshold, ThresholdMode::Otsu);
+        assert_eq!(c.detector.shape, ShapeMode::Ellipse);
+        assert_eq!((c.detector.min_contrast, c.detector.tile_size), (30, 16));
+        assert!(!c.detector.opening);
+    }
+
+    #[test]
+    fn every_problem_is_reported_with_its_key() {
+        let k = keys(
+            r#"
+            colour = "red"
+            [camera]
+            fx = -1
+            cx = 5000
+            lens = "wide"
+            [marker]
+            size_m = "big"
+            [detector]
+            threshold = "magic"
+            min_axis_ratio = 1.5
+            tile_size = 2
+            min_contrast = 300
+            max_diameter_px = -4
+            "#,
+        );
+        for want in [
+            "colour",
+            "camera.fx",
+            "camera.cx",
+            "camera.lens",
+            "marker.size_m",
+            "detector.threshold",
+            "detector.min_axis_ratio",
+            "detector.tile_size",
+            "detector.min_contrast",
+            "detector.max_diameter_px",
+        ] {
+            assert!(k.iter().any(|x| x == want), "{want} missing from {k:?}");
+        }
+    }
+
+    #[test]
+    fn syntax_errors_name_the_file_and_line() {
+        let e = Config::parse("[camera]\nfx = = 3\n", "f.toml").unwrap_err();
+        assert_eq!(e.len(), 1);
+        assert_eq!(e[0].key, "f.toml");
+        assert!(e[0].problem.contains("line 2"), "{}", e[0].problem);
+    }
+
+    #[test]
+    fn a_section_that_is_not_a_table_is_an_issue() {
+        assert_eq!(keys("marker = 3\n"), ["marker"]);
+        assert_eq!(keys("[marker.extra]\nx = 1\n"), ["marker.extra"]);
+    }
+}

@@ -1,0 +1,41 @@
+//! How a subcommand fails, and the exit code that each kind of failure maps to.
+
+use std::fmt;
+
+/// Exit code for bad usage, an invalid configuration or unusable input.
+pub const EXIT_USAGE: u8 = 2;
+/// Exit code for a failure while running (an output that cannot be written, ...).
+pub const EXIT_RUNTIME: u8 = 1;
+
+/// A subcommand's failure.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad usage or unusable input: each line is printed as `error: <line>`, exit 2.
+    Usage(Vec<String>),
+    /// Something failed while running: printed with its causes, exit 1.
+    Runtime(anyhow::Error),
+    /// Stdout was closed by its reader (`| head`): stop quietly, exit 0.
+    OutputClosed,
+}
+
+impl CliError {
+    /// A usage error with one message.
+    pub fn usage(message: impl fmt::Display) -> Self {
+        CliError::Usage(vec![message.to_string()])
+    }
+
+    /// The process exit code for this failure.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) => EXIT_USAGE,
+            CliError::Runtime(_) => EXIT_RUNTIME,
+            CliError::OutputClosed => 0,
+        }
+    }
+}
+
+impl From<anyhow::Error> for CliError {
+    fn from(e: anyhow::Error) -> Self {
+        CliError::Runtime(e)
+    }
+}

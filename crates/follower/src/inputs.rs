@@ -1,0 +1,75 @@
+//! The PATH arguments of `detect` and `bench`, expanded into frames in order.
+
+use std::path::{Path, PathBuf};
+
+use follower_capture::files::list_frames;
+use follower_capture::CaptureError;
+
+use crate::error::CliError;
+
+/// One frame to process, or an input that could not be listed (reported as its own
+/// `"found": false` line so that the output still has one line per input).
+#[derive(Debug)]
+pub enum Input {
+    /// An image file (it may still fail to decode).
+    File(PathBuf),
+    /// A path that could not be listed.
+    Unlisted {
+        /// The path as given.
+        path: PathBuf,
+        /// Why.
+        error: CaptureError,
+    },
+}
+
+impl Input {
+    /// The `frame` value of this input's output line: the file name without folders.
+    pub fn frame_name(&self) -> String {
+        match self {
+            Input::File(p) | Input::Unlisted { path: p, .. } => frame_name(p),
+        }
+    }
+}
+
+/// The file name of `path` without folders (the whole path if it has no file name).
+pub fn frame_name(path: &Path) -> String {
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// Expands `paths` in argument order, each directory into its image files sorted by name.
+/// Warnings (an empty directory) go to stderr. Fails with a usage error, listing every
+/// reason, only if no path at all could be listed.
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<Input>, CliError> {
+    let mut inputs = Vec::new();
+    let mut listed = 0usize;
+    for path in paths {
+        match list_frames(path) {
+            Ok(files) => {
+                listed += 1;
+                if files.is_empty() {
+                    eprintln!("warning: no image files in {}", path.display());
+                }
+                inputs.extend(files.into_iter().map(Input::File));
+            }
+            Err(error) => inputs.push(Input::Unlisted {
+                path: path.clone(),
+                error,
+            }),
+        }
+    }
+    if listed == 0 {
+        let mut lines: Vec<String> = inputs
+            .iter()
+            .filter_map(|i| match i {
+                Input::Unlisted { error, .. } => Some(error.to_string()),
+                Input::File(_) => None,
+            })
+            .collect();
+        lines.push("none of the given paths could be read".to_string());
+        return Err(CliError::Usage(lines));
+    }
+    Ok(inputs)
+}

@@ -1,0 +1,76 @@
+//! JSON lines on a locked, buffered stdout. A reader that goes away (`follower detect ... |
+//! head`) ends the run quietly instead of with an error.
+
+use std::io::{self, BufWriter, StdoutLock, Write};
+
+use anyhow::Context;
+use serde::Serialize;
+
+use crate::error::CliError;
+
+/// Buffered JSON-lines writer over the locked stdout.
+pub struct JsonLines {
+    out: BufWriter<StdoutLock<'static>>,
+    line: Vec<u8>,
+}
+
+impl JsonLines {
+    /// Locks stdout for the life of the writer.
+    pub fn stdout() -> Self {
+        Self {
+            out: BufWriter::with_capacity(64 * 1024, io::stdout().lock()),
+            line: Vec::with_capacity(1024),
+        }
+    }
+
+    /// Writes `value` as one JSON line.
+    pub fn write<T: Serialize>(&mut self, value: &T) -> Result<(), CliError> {
+        self.line.clear();
+        serde_json::to_writer(&mut self.line, value)
+            .context("serialising an output line")
+            .map_err(CliError::Runtime)?;
+        self.line.push(b'\n');
+        self.out.write_all(&self.line).map_err(io_error)
+    }
+
+    /// Flushes everything written so far.
+    pub fn flush(&mut self) -> Result<(), CliError> {
+        self.out.flush().map_err(io_error)
+    }
+}
+
+/// Maps a write error on stdout: a closed pipe is a quiet end, anything else a failure.
+pub fn io_error(e: io::Error) -> CliError {
+    if e.kind() == io::ErrorKind::BrokenPipe {
+        CliError::OutputClosed
+    } else {
+        CliError::Runtime(anyhow::Error::new(e).context("writing to stdout"))
+    }
+}
+
+/// Rounds `x` to `decimals` places; `None` for NaN or an infinity, so that no output ever
+/// holds a non-number.
+pub fn round(x: f64, decimals: i32) -> Option<f64> {
+    if !x.is_finite() {
+        return None;
+    }
+    let scale = 10f64.powi(decimals);
+    let r = (x * scale).round() / scale;
+    // Keep values too large to scale as they are; turn -0.0 into 0.0.
+    Some(if r.is_finite() { r + 0.0 } else { x })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounding_never_yields_non_numbers() {
+        assert_eq!(round(1.23456, 3), Some(1.235));
+        assert_eq!(round(-0.00001, 3), Some(0.0));
+        assert!(round(-0.00001, 3).unwrap().is_sign_positive());
+        assert_eq!(round(f64::NAN, 3), None);
+        assert_eq!(round(f64::INFINITY, 1), None);
+        assert_eq!(round(1e308, 4), Some(1e308));
+    }
+}

@@ -1,0 +1,201 @@
+//! `follower render`: a short synthetic sequence from the scene renderer (`follower-sim`):
+//! the marker walking across a static cluttered room, PNG frames plus a `truth.jsonl` with
+//! the exact ground truth of each frame (same field names as the evaluation set's truth).
+//!
+//! The path, at 15 frames per second: the marker (0.096 m) crosses the view from left to
+//! right (and back, for long sequences) while it approaches and recedes (0.6 to 1.5 m),
+//! turns about its vertical axis (yaw up to 35 degrees), pitches and rolls a little; it moves
+//! during each 1/60 s exposure, so it shows a few pixels of motion blur. No sensor noise (it
+//! would make the PNG files several times larger), mild vignetting. Deterministic from
+//! `--seed`.
+
+use std::fs;
+use std::path::Path;
+
+use anyhow::Context;
+use follower_sim::{Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene};
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use image::ImageEncoder;
+use serde::Serialize;
+
+use crate::cli::RenderArgs;
+use crate::error::CliError;
+use crate::output::round;
+
+/// Side of the rendered marker, metres.
+pub const MARKER_SIZE_M: f64 = 0.096;
+/// Frames per second of the sequence (exposure blur is one third of a frame interval).
+pub const FPS: f64 = 15.0;
+
+/// One line of `truth.jsonl`.
+#[derive(Debug, Serialize)]
+struct TruthLine {
+    frame: String,
+    t_s: Option<f64>,
+    present: bool,
+    center_px: [Option<f64>; 2],
+    distance_m: Option<f64>,
+    bearing_deg: Option<f64>,
+    tilt_deg: Option<f64>,
+    marker_size_m: f64,
+    circles: Vec<CircleTruthLine>,
+}
+
+#[derive(Debug, Serialize)]
+struct CircleTruthLine {
+    id: &'static str,
+    center_px: [Option<f64>; 2],
+    diameter_px: Option<f64>,
+    visible: bool,
+}
+
+/// Period of the walk, seconds: in half a period the marker crosses from one side of the view
+/// to the other (the default 40 frames at 15 fps are about half a period).
+pub const PERIOD_S: f64 = 5.4;
+/// Exposure time, seconds: the marker moves during it (motion blur of a few pixels).
+pub const EXPOSURE_S: f64 = 1.0 / 60.0;
+
+/// The marker's pose at time `t_s` of the walk.
+pub fn walk_pose(t_s: f64) -> MarkerPose {
+    let phase = std::f64::consts::TAU * t_s / PERIOD_S;
+    // Crosses from the left (phase 0) to the right (half a period) and back, approaching and
+    // receding twice per period between 0.6 and 1.5 m.
+    let bearing = -22.0 * phase.cos();
+    let distance = 1.05 - 0.45 * (2.0 * phase).cos();
+    MarkerPose::at(distance, bearing, 3.0 * (2.0 * phase).sin())
+        .yaw(35.0 * phase.sin())
+        .pitch(10.0 * (2.0 * phase).sin())
+        .roll(12.0 * phase.sin())
+}
+
+/// The scene of frame `i`: the marker over `background`, moving during the exposure.
+pub fn frame_scene(background: &Background, i: usize, seed: u64) -> Scene {
+    let t = i as f64 / FPS;
+    let marker =
+        PlacedTarget::marker(walk_pose(t), MARKER_SIZE_M).moving_to(walk_pose(t + EXPOSURE_S));
+    Scene::new(Camera::default())
+        .with_background(background.clone())
+        .with_target(marker)
+        .with_effects(Effects::none().vignetting(0.2))
+        .with_seed(seed.wrapping_add(i as u64 + 1))
+}
+
+fn truth_line(name: String, i: usize, frame: &Rendered) -> TruthLine {
+    let t_s = round(i as f64 / FPS, 4);
+    match frame.marker() {
+        Some(m) => TruthLine {
+            frame: name,
+            t_s,
+            present: true,
+            center_px: [round(m.center_px[0], 3), round(m.center_px[1], 3)],
+            distance_m: round(m.distance_m, 5),
+            bearing_deg: round(m.bearing_deg, 4),
+            tilt_deg: round(m.tilt_deg, 3),
+            marker_size_m: m.width_m,
+            circles: m
+                .circles
+                .iter()
+                .filter_map(|c| {
+                    Some(CircleTruthLine {
+                        id: c.role?.name(),
+                        center_px: [round(c.center_px[0], 3), round(c.center_px[1], 3)],
+                        diameter_px: round(c.diameter_px, 3),
+                        visible: c.visible,
+                    })
+                })
+                .collect(),
+        },
+        None => TruthLine {
+            frame: name,
+            t_s,
+            present: false,
+            center_px: [None, None],
+            distance_m: None,
+            bearing_deg: None,
+            tilt_deg: None,
+            marker_size_m: MARKER_SIZE_M,
+            circles: Vec::new(),
+        },
+    }
+}
+
+fn save_png(path: &Path, img: &follower_sim::GrayImage) -> anyhow::Result<()> {
+    let (w, h) = (u32::try_from(img.width)?, u32::try_from(img.height)?);
+    let buf = image::GrayImage::from_raw(w, h, img.data.clone())
+        .context("rendered image has an inconsistent size")?;
+    let file =
+        fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    // Best compression: the bundled samples should stay small.
+    let encoder = PngEncoder::new_with_quality(
+        std::io::BufWriter::new(file),
+        CompressionType::Best,
+        FilterType::Adaptive,
+    );
+    encoder
+        .write_image(&buf, w, h, image::ExtendedColorType::L8)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Runs `follower render`.
+pub fn run(args: &RenderArgs) -> Result<(), CliError> {
+    let count = args.count as usize;
+    let out = &args.out;
+    fs::create_dir_all(out)
+        .with_context(|| format!("cannot create {}", out.display()))
+        .map_err(CliError::Runtime)?;
+    // One static room for the whole sequence: render the clutter once, then use it as a
+    // photograph behind the marker (the per-frame seed then only varies the noise).
+    let room = Scene::new(Camera::default())
+        .with_background(Background::Clutter { density: 1.0 })
+        .with_seed(args.seed)
+        .render()
+        .image;
+    let background = Background::Image(room);
+    let truth_path = out.join("truth.jsonl");
+    let mut truth = Vec::new();
+    for i in 0..count {
+        let scene = frame_scene(&background, i, args.seed);
+        let frame = scene.render();
+        let name = format!("{i:04}.png");
+        save_png(&out.join(&name), &frame.image).map_err(CliError::Runtime)?;
+        let line = serde_json::to_string(&truth_line(name, i, &frame))
+            .context("serialising truth")
+            .map_err(CliError::Runtime)?;
+        truth.extend_from_slice(line.as_bytes());
+        truth.push(b'\n');
+    }
+    fs::write(&truth_path, truth)
+        .with_context(|| format!("cannot write {}", truth_path.display()))
+        .map_err(CliError::Runtime)?;
+    eprintln!(
+        "render: wrote {count} frames and truth.jsonl to {}",
+        out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_walk_stays_in_front_of_the_camera() {
+        for i in 0..200 {
+            let p = walk_pose(i as f64 / 20.0);
+            assert!((0.6 - 1e-9..=1.5 + 1e-9).contains(&p.distance_m));
+            assert!(p.bearing_deg.abs() <= 22.0 + 1e-9);
+            assert!(p.validate().is_ok());
+        }
+    }
+
+    #[test]
+    fn frames_are_deterministic_and_hold_the_marker() {
+        let bg = Background::Clutter { density: 1.0 };
+        let a = frame_scene(&bg, 3, 9).render();
+        let b = frame_scene(&bg, 3, 9).render();
+        assert_eq!(a, b);
+        let truth = truth_line("x.png".into(), 3, &a);
+        assert!(truth.present);
+        assert_eq!(truth.circles.len(), 4);
+    }
+}

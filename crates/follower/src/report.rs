@@ -1,0 +1,212 @@
+//! The per-frame JSON line of `follower detect` (design.md's contract):
+//!
+//! ```text
+//! {"frame": "0001.png", "found": true, "center_px": [x, y],
+//!  "circles": [{"id": "TL", "center_px": [x, y], "diameter_px": d}, ...],
+//!  "distance_m": 1.23, "bearing_deg": -4.5, "tilt_deg": 12.0, "latency_us": 310.0, ...}
+//! ```
+//!
+//! Pixels are rounded to 3 decimals, metres to 4, degrees to 3, microseconds to 1; a value
+//! that is not a finite number is written as `null`, never as NaN.
+
+use follower_detector::{range_bearing, Detection, Fit, Intrinsics};
+use serde::Serialize;
+
+use crate::output::round;
+
+/// A frame that was decoded and searched.
+#[derive(Debug, Serialize)]
+pub struct FrameLine<'a> {
+    /// File name without folders.
+    pub frame: &'a str,
+    /// Whether the marker was found.
+    pub found: bool,
+    /// Image of the marker's centre point (4, 4), pixels.
+    pub center_px: Option<[Option<f64>; 2]>,
+    /// The circles actually seen.
+    pub circles: Vec<CircleLine>,
+    /// Camera centre to marker centre, metres.
+    pub distance_m: Option<f64>,
+    /// Horizontal angle of the marker centre, degrees, positive to the right.
+    pub bearing_deg: Option<f64>,
+    /// Tilt of the marker from facing the camera, degrees (null with fewer than 4 circles).
+    pub tilt_deg: Option<f64>,
+    /// The detector's own time for this frame, microseconds (decoding excluded).
+    pub latency_us: Option<f64>,
+    /// Extra: vertical angle of the marker centre, degrees, positive up.
+    pub elevation_deg: Option<f64>,
+    /// Extra: the detector's confidence, 0..1.
+    pub confidence: Option<f64>,
+    /// Extra: which model fixed the marker: "two_circles", "three_circles", "four_circles".
+    pub fit: Option<&'static str>,
+}
+
+/// One seen circle.
+#[derive(Debug, Serialize)]
+pub struct CircleLine {
+    /// "TL", "TR", "BR" or "BL".
+    pub id: &'static str,
+    /// Sub-pixel centre, pixels.
+    pub center_px: [Option<f64>; 2],
+    /// Equivalent diameter, pixels.
+    pub diameter_px: Option<f64>,
+}
+
+/// A frame that could not be read or decoded.
+#[derive(Debug, Serialize)]
+pub struct ErrorLine<'a> {
+    /// File name without folders.
+    pub frame: &'a str,
+    /// Always false.
+    pub found: bool,
+    /// Why the frame could not be read.
+    pub error: String,
+}
+
+impl<'a> ErrorLine<'a> {
+    /// The line for `frame` failing with `error`.
+    pub fn new(frame: &'a str, error: impl std::fmt::Display) -> Self {
+        Self {
+            frame,
+            found: false,
+            error: error.to_string(),
+        }
+    }
+}
+
+fn px(p: [f64; 2]) -> [Option<f64>; 2] {
+    [round(p[0], 3), round(p[1], 3)]
+}
+
+impl<'a> FrameLine<'a> {
+    /// The line for a searched frame: `detection` (if any) measured through `intrinsics`
+    /// for a marker of side `marker_size_m`; `latency_us` is the detector's time.
+    pub fn new(
+        frame: &'a str,
+        detection: Option<&Detection>,
+        intrinsics: &Intrinsics,
+        marker_size_m: f64,
+        latency_us: f64,
+    ) -> Self {
+        let latency_us = round(latency_us, 1);
+        let Some(det) = detection else {
+            return Self {
+                frame,
+                found: false,
+                center_px: None,
+                circles: Vec::new(),
+                distance_m: None,
+                bearing_deg: None,
+                tilt_deg: None,
+                latency_us,
+                elevation_deg: None,
+                confidence: None,
+                fit: None,
+            };
+        };
+        let rb = range_bearing(det, intrinsics, marker_size_m);
+        Self {
+            frame,
+            found: true,
+            center_px: Some(px(det.center_px)),
+            circles: det
+                .seen()
+                .map(|c| CircleLine {
+                    id: c.role.name(),
+                    center_px: px(c.center),
+                    diameter_px: round(c.diameter_px, 3),
+                })
+                .collect(),
+            distance_m: round(rb.distance_m, 4),
+            bearing_deg: round(rb.bearing_deg, 3),
+            tilt_deg: rb.tilt_deg.and_then(|t| round(t, 3)),
+            latency_us,
+            elevation_deg: round(rb.elevation_deg, 3),
+            confidence: round(det.confidence, 3),
+            fit: Some(match det.fit {
+                Fit::TwoCircles => "two_circles",
+                Fit::ThreeCircles => "three_circles",
+                Fit::FourCircles => "four_circles",
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use follower_detector::{CircleObservation, Role};
+
+    fn detection() -> Detection {
+        // A marker facing the camera: 10 px per unit, top-left corner at (100, 50).
+        let mut circles = [None; 4];
+        for role in Role::ALL {
+            let [x, y] = role.center();
+            let d = role.diameter() * 10.0;
+            circles[role.index()] = Some(CircleObservation {
+                role,
+                center: [100.0 + 10.0 * x, 50.0 + 10.0 * y],
+                diameter_px: d,
+                major_px: d,
+                minor_px: d,
+                angle_rad: 0.0,
+            });
+        }
+        circles[Role::BR.index()] = None;
+        Detection {
+            circles,
+            center_px: [140.0, 90.0],
+            homography: [[10.0, 0.0, 100.0], [0.0, 10.0, 50.0], [0.0, 0.0, 1.0]],
+            fit: Fit::ThreeCircles,
+            confidence: 0.91234,
+            residual_px: 0.1,
+        }
+    }
+
+    #[test]
+    fn found_line_has_the_contract_shape() {
+        let k = Intrinsics {
+            fx: 604.0,
+            fy: 604.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let det = detection();
+        let line = FrameLine::new("a.png", Some(&det), &k, 0.096, 123.456);
+        let v = serde_json::to_value(&line).unwrap();
+        assert_eq!(v["frame"], "a.png");
+        assert_eq!(v["found"], true);
+        assert_eq!(v["center_px"], serde_json::json!([140.0, 90.0]));
+        assert_eq!(v["circles"].as_array().unwrap().len(), 3);
+        assert_eq!(v["circles"][0]["id"], "TL");
+        assert_eq!(v["circles"][0]["diameter_px"], 30.0);
+        // 12 mm unit at 10 px/unit and f = 604 px: depth 0.7248 m.
+        let d = v["distance_m"].as_f64().unwrap();
+        assert!(d > 0.7248 && d < 0.80, "{d}");
+        assert!(v["bearing_deg"].as_f64().unwrap() < 0.0);
+        assert!(v["tilt_deg"].is_null());
+        assert_eq!(v["latency_us"], 123.5);
+        assert_eq!(v["confidence"], 0.912);
+        assert_eq!(v["fit"], "three_circles");
+    }
+
+    #[test]
+    fn non_finite_values_become_null() {
+        let k = Intrinsics {
+            fx: 604.0,
+            fy: 604.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let mut det = detection();
+        det.center_px = [f64::NAN, 3.0];
+        for c in det.circles.iter_mut().flatten() {
+            c.major_px = 0.0;
+        }
+        let text = serde_json::to_string(&FrameLine::new("x", Some(&det), &k, 0.096, 1.0)).unwrap();
+        assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert!(v["center_px"][0].is_null());
+        assert!(v["distance_m"].is_null());
+    }
+}

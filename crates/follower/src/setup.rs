@@ -1,0 +1,128 @@
+//! Detector settings for `detect` and `bench`, from `--config` and the flags: flags override
+//! the file, the file overrides the defaults.
+
+use follower_detector::{Detector, DetectorConfig, Intrinsics};
+
+use crate::cli::{Backend, DetectorArgs};
+use crate::config::{Config, DEFAULT_FOCAL_PX};
+use crate::error::CliError;
+
+/// Everything `detect` and `bench` need to turn frames into detections.
+#[derive(Clone, Copy, Debug)]
+pub struct Setup {
+    /// Detector settings (validated).
+    pub detector: DetectorConfig,
+    /// Side of the marker's white square, metres.
+    pub marker_size_m: f64,
+    /// Focal lengths, pixels.
+    pub fx: f64,
+    /// See `fx`.
+    pub fy: f64,
+    /// Principal point; `None` means the centre of each frame (width / 2).
+    pub cx: Option<f64>,
+    /// Principal point; `None` means the centre of each frame (height / 2).
+    pub cy: Option<f64>,
+    /// Frame size the configured camera is for, to warn when frames differ.
+    pub camera_size: Option<(usize, usize)>,
+}
+
+impl Setup {
+    /// Resolves the settings; every problem becomes a usage error (exit 2).
+    pub fn from_args(args: &DetectorArgs) -> Result<Setup, CliError> {
+        if args.backend == Backend::Hough {
+            return Err(CliError::usage(
+                "--backend hough is not available yet (see the Hough backend issue)",
+            ));
+        }
+        if args.track {
+            return Err(CliError::usage(
+                "--track is not available yet (the tracker comes with the daemon issue)",
+            ));
+        }
+        let config = match &args.config {
+            Some(path) => Config::load(path).map_err(|issues| {
+                CliError::Usage(issues.iter().map(ToString::to_string).collect())
+            })?,
+            None => Config::default(),
+        };
+        let cam = config.camera;
+        let fx = args
+            .fx
+            .or(args.fy)
+            .or(cam.map(|c| c.intrinsics.fx))
+            .unwrap_or(DEFAULT_FOCAL_PX);
+        let fy = args
+            .fy
+            .or(args.fx)
+            .or(cam.map(|c| c.intrinsics.fy))
+            .unwrap_or(DEFAULT_FOCAL_PX);
+        let setup = Setup {
+            detector: config.detector,
+            marker_size_m: args.marker_size.unwrap_or(config.marker_size_m),
+            fx,
+            fy,
+            cx: args.cx.or(cam.map(|c| c.intrinsics.cx)),
+            cy: args.cy.or(cam.map(|c| c.intrinsics.cy)),
+            camera_size: cam.map(|c| (c.width, c.height)),
+        };
+        let mut problems = Vec::new();
+        for (flag, v) in [("--fx", args.fx), ("--fy", args.fy)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    problems.push(format!(
+                        "{flag}: must be a positive focal length in pixels, got {v}"
+                    ));
+                }
+            }
+        }
+        for (flag, v) in [("--cx", args.cx), ("--cy", args.cy)] {
+            if let Some(v) = v {
+                if !v.is_finite() {
+                    problems.push(format!(
+                        "{flag}: must be a finite number of pixels, got {v}"
+                    ));
+                }
+            }
+        }
+        if let Some(m) = args.marker_size {
+            if !(m.is_finite() && m > 0.0) {
+                problems.push(format!(
+                    "--marker-size: must be the marker's side in metres, above 0, got {m}"
+                ));
+            }
+        }
+        if problems.is_empty() {
+            Ok(setup)
+        } else {
+            Err(CliError::Usage(problems))
+        }
+    }
+
+    /// A detector with these settings.
+    pub fn detector(&self) -> Result<Detector, CliError> {
+        Detector::new(self.detector).map_err(CliError::usage)
+    }
+
+    /// The intrinsics for a `width` x `height` frame.
+    pub fn intrinsics(&self, width: usize, height: usize) -> Intrinsics {
+        Intrinsics {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx.unwrap_or(width as f64 / 2.0),
+            cy: self.cy.unwrap_or(height as f64 / 2.0),
+        }
+    }
+
+    /// Warns once on stderr if frames are not the size the configured camera is for.
+    pub fn check_frame_size(&self, width: usize, height: usize, warned: &mut bool) {
+        if let Some((w, h)) = self.camera_size {
+            if !*warned && (w, h) != (width, height) {
+                eprintln!(
+                    "warning: frames are {width}x{height} but [camera] is for {w}x{h}; \
+                     its intrinsics are used unscaled"
+                );
+                *warned = true;
+            }
+        }
+    }
+}
