@@ -414,6 +414,10 @@ fn disc_blur(src: &[f32], w: usize, h: usize, r: f64) -> Vec<f32> {
             }
         }
     }
+    if taps.is_empty() {
+        // A disc smaller than the subsample spacing covers no subsample: it is no blur.
+        return src.to_vec();
+    }
     let total: f32 = taps.iter().map(|t| t.2).sum();
     for t in &mut taps {
         t.2 /= total;
@@ -564,6 +568,16 @@ fn binomial3(src: &[f32], w: usize, h: usize) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tiny_defocus_is_no_blur() {
+        // Radii below the subsample spacing once gave an all-zero (black) frame.
+        let (w, h) = (12, 9);
+        let img: Vec<f32> = (0..w * h).map(|i| (i % 7) as f32 / 7.0).collect();
+        for r in [0.01, 0.06, 0.0868] {
+            assert_eq!(disc_blur(&img, w, h, r), img);
+        }
+    }
 
     #[test]
     fn blurs_preserve_flat_images_and_mass() {
