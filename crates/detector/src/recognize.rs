@@ -520,26 +520,46 @@ fn inv2(m: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
     Affine { a: *m, t: [0.0; 2] }.inv_linear()
 }
 
-/// Counts the paper points (marker units) that fall in the image and those that are bright
-/// against the levels of the nearest seen circle. `None` if the hypothesis has no circle.
+/// Counts the paper points (marker units) that fall in the image and those that are bright.
+/// `None` if the hypothesis has no circle.
 fn paper_check(
     img: &GrayView<'_>,
     hom: &[[f64; 3]; 3],
     h: &Hypothesis,
     points: &[[f64; 2]],
 ) -> Option<(usize, usize)> {
+    // Bright means above 60% of the way from the nearest seen circle's ink to its paper.
+    // When the circles' paper levels differ much (a shadow across the marker, which darkens
+    // the paper round some circles only), the darkest circle's levels judge every point: a
+    // point on the shadowed side must not be judged by a lit circle.
+    let circles = || h.circles.iter().flatten();
+    let lowest = circles()
+        .map(|c| c.ink + 0.6 * (c.paper - c.ink))
+        .fold(f64::INFINITY, f64::min);
+    let (pmin, pmax) = circles().fold((f64::INFINITY, 0.0f64), |(a, b), c| {
+        (a.min(c.paper), b.max(c.paper))
+    });
+    if !lowest.is_finite() {
+        return None;
+    }
+    let shadowed = pmax > 1.3 * pmin;
     let (mut seen, mut bright) = (0, 0);
     for &p in points {
         let q = apply_h(hom, p);
         let Some(v) = img.sample(q[0], q[1]) else {
             continue;
         };
-        let (_, c) = Role::ALL
-            .iter()
-            .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        let level = if shadowed {
+            lowest
+        } else {
+            let (_, c) = Role::ALL
+                .iter()
+                .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))?;
+            c.ink + 0.6 * (c.paper - c.ink)
+        };
         seen += 1;
-        if v > c.ink + 0.6 * (c.paper - c.ink) {
+        if v > level {
             bright += 1;
         }
     }

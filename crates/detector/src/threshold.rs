@@ -263,9 +263,42 @@ pub struct Thresholder {
     thr_row: Vec<u8>,
     /// Whether each tile's threshold was measured (not inherited).
     measured: Vec<bool>,
-    /// Horizontal neighbourhood extremes of the tiles.
-    hmin: Vec<u8>,
-    hmax: Vec<u8>,
+    /// Tile extremes over 3x3-tile neighbourhoods, the 5x5-tile maximum, and scratch.
+    nmin: Vec<u8>,
+    nmax: Vec<u8>,
+    wmax: Vec<u8>,
+    scratch: Vec<u8>,
+}
+
+/// `out` = the extreme (`op`: min or max) of `src` over each tile's 3x3 neighbourhood, for a
+/// `tx` x `ty` grid, in two separable passes through `tmp`.
+fn extreme3x3(
+    src: &[u8],
+    out: &mut Vec<u8>,
+    tmp: &mut Vec<u8>,
+    tx: usize,
+    ty: usize,
+    op: fn(u8, u8) -> u8,
+) {
+    tmp.clear();
+    tmp.extend_from_slice(src);
+    for r in 0..ty {
+        let row = r * tx..(r + 1) * tx;
+        neighbour3(&src[row.clone()], &mut tmp[row], op);
+    }
+    out.clear();
+    out.extend_from_slice(tmp);
+    for r in 0..ty {
+        let row = r * tx..(r + 1) * tx;
+        for adj in [r.wrapping_sub(1), r + 1] {
+            if adj < ty {
+                let a = adj * tx..(adj + 1) * tx;
+                for (o, &v) in out[row.clone()].iter_mut().zip(&tmp[a]) {
+                    *o = op(*o, v);
+                }
+            }
+        }
+    }
 }
 
 /// `out[i] = op(row[i - 1], row[i], row[i + 1])` (neighbours past the ends ignored); `out`
@@ -354,46 +387,46 @@ impl Thresholder {
             }
         }
 
-        // 2. Threshold from the 3x3-tile neighbourhood where it has contrast. The
-        //    neighbourhood extremes are separable: across each tile row, then down.
-        self.hmin.clear();
-        self.hmin.extend_from_slice(&self.tmin);
-        self.hmax.clear();
-        self.hmax.extend_from_slice(&self.tmax);
-        for tyi in 0..ty {
-            let r = tyi * tx..(tyi + 1) * tx;
-            neighbour3(&self.tmin[r.clone()], &mut self.hmin[r.clone()], u8::min);
-            neighbour3(&self.tmax[r.clone()], &mut self.hmax[r], u8::max);
-        }
-        // Vertical pass, reusing tmin/tmax as the output.
-        self.tmin.copy_from_slice(&self.hmin);
-        self.tmax.copy_from_slice(&self.hmax);
-        for tyi in 0..ty {
-            let r = tyi * tx..(tyi + 1) * tx;
-            for adj in [tyi.wrapping_sub(1), tyi + 1] {
-                if adj < ty {
-                    let a = adj * tx..(adj + 1) * tx;
-                    for (o, &v) in self.tmin[r.clone()].iter_mut().zip(&self.hmin[a.clone()]) {
-                        *o = (*o).min(v);
-                    }
-                    for (o, &v) in self.tmax[r.clone()].iter_mut().zip(&self.hmax[a]) {
-                        *o = (*o).max(v);
-                    }
-                }
-            }
-        }
+        // 2. Threshold from the 3x3-tile neighbourhood where it has contrast; the 5x5-tile
+        //    maximum is the local paper level the contrast is judged against.
+        extreme3x3(
+            &self.tmin,
+            &mut self.nmin,
+            &mut self.scratch,
+            tx,
+            ty,
+            u8::min,
+        );
+        extreme3x3(
+            &self.tmax,
+            &mut self.nmax,
+            &mut self.scratch,
+            tx,
+            ty,
+            u8::max,
+        );
+        extreme3x3(
+            &self.nmax,
+            &mut self.wmax,
+            &mut self.scratch,
+            tx,
+            ty,
+            u8::max,
+        );
         let (mut sum, mut n) = (0u64, 0u64);
         let mc = cfg.min_contrast.max(1);
-        for (((t, v), &mn), &mx) in self
+        for ((((t, v), &mn), &mx), &wide) in self
             .thr
             .iter_mut()
             .zip(self.valid.iter_mut())
-            .zip(&self.tmin)
-            .zip(&self.tmax)
+            .zip(&self.nmin)
+            .zip(&self.nmax)
+            .zip(&self.wmax)
         {
-            // Contrast, absolute and relative to the bright level: no marker circle is
-            // fainter than a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`).
-            if mx - mn >= mc && 4 * u16::from(mx - mn) >= u16::from(mx) {
+            // Contrast, absolute and relative to the local paper level: no marker circle is
+            // fainter than a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`), while
+            // sensor noise inside a large dark area is, and must not punch holes in it.
+            if mx - mn >= mc && 4 * u16::from(mx - mn) >= u16::from(wide) {
                 let th = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
                 *t = th;
                 *v = true;
@@ -412,7 +445,7 @@ impl Thresholder {
         // thousands of specks.
         for i in 0..tx * ty {
             if !self.measured[i] {
-                let mid = (u16::from(self.tmin[i]) + u16::from(self.tmax[i])) / 2;
+                let mid = (u16::from(self.nmin[i]) + u16::from(self.nmax[i])) / 2;
                 self.thr[i] = if mid < u16::from(self.thr[i]) { 255 } else { 0 };
             }
         }
