@@ -191,14 +191,23 @@ impl CandidateFilter {
             ink += img.sample(p[0], p[1])? / 5.0;
         }
         // White-surround ring just outside the ellipse.
+        // Points past the image edge are skipped; three quarters of the ring must be seen.
         let mut ring = [0.0; RING];
+        let mut n = 0;
         let (ra, rb) = (RING_SCALE * a + 0.7, RING_SCALE * bb + 0.7);
-        for (r, d) in ring.iter_mut().zip(&self.dirs) {
+        for d in &self.dirs {
             let p = at(ra * d[0], rb * d[1]);
-            *r = img.sample(p[0], p[1])?;
+            if let Some(v) = img.sample(p[0], p[1]) {
+                ring[n] = v;
+                n += 1;
+            }
         }
+        if n < RING * 3 / 4 {
+            return None;
+        }
+        let ring = &mut ring[..n];
         ring.sort_unstable_by(f64::total_cmp);
-        let paper = 0.5 * (ring[RING / 2 - 1] + ring[RING / 2]);
+        let paper = 0.5 * (ring[(n - 1) / 2] + ring[n / 2]);
         let contrast = paper - ink;
         if contrast < 0.75 * f64::from(self.cfg.min_contrast)
             || contrast < MIN_RELATIVE_CONTRAST * paper
@@ -212,7 +221,7 @@ impl CandidateFilter {
         }
         let mid = ink + 0.5 * contrast;
         // At least 3/4 of the ring must be brighter than the midpoint.
-        if ring[RING / 4] < mid {
+        if ring[n / 4] < mid {
             return None;
         }
         if a <= EAGER_REFINE_SEMI_AXIS {

@@ -35,6 +35,8 @@ const MATCH_UNITS_REFIT: f64 = 0.6;
 /// Window of the re-measurement of a circle that the map predicts but no candidate
 /// matched, in units of the predicted radius.
 const RECOVER_WINDOW_SCALE: f64 = 1.5;
+/// Where between a circle's ink and its paper a paper point must lie to count as bright.
+const PAPER_LEVEL: f64 = 0.6;
 /// Relative tolerance on the whitened pair distance.
 const PAIR_DISTANCE_TOL: f64 = 0.22;
 
@@ -534,7 +536,7 @@ fn paper_check(
     // point on the shadowed side must not be judged by a lit circle.
     let circles = || h.circles.iter().flatten();
     let lowest = circles()
-        .map(|c| c.ink + 0.6 * (c.paper - c.ink))
+        .map(|c| c.ink + PAPER_LEVEL * (c.paper - c.ink))
         .fold(f64::INFINITY, f64::min);
     let (pmin, pmax) = circles().fold((f64::INFINITY, 0.0f64), |(a, b), c| {
         (a.min(c.paper), b.max(c.paper))
@@ -556,7 +558,7 @@ fn paper_check(
                 .iter()
                 .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
                 .min_by(|a, b| a.0.total_cmp(&b.0))?;
-            c.ink + 0.6 * (c.paper - c.ink)
+            c.ink + PAPER_LEVEL * (c.paper - c.ink)
         };
         seen += 1;
         if v > level {
@@ -593,7 +595,7 @@ fn paper_on_segment(
             break; // past the image edge
         };
         seen += 1;
-        if v > c.ink + 0.6 * (c.paper - c.ink) {
+        if v > c.ink + PAPER_LEVEL * (c.paper - c.ink) {
             bright += 1;
         }
     }
@@ -627,7 +629,7 @@ fn paper_along_border(
             .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(u, r.center())), c)))
             .min_by(|a, b| a.0.total_cmp(&b.0))?;
         seen += 1;
-        if v > c.ink + 0.6 * (c.paper - c.ink) {
+        if v > c.ink + PAPER_LEVEL * (c.paper - c.ink) {
             bright += 1;
         }
         Some(())

@@ -1,0 +1,260 @@
+//! The detector is allocation-free in steady state (design.md): once it has seen a set of
+//! frames of one size, detecting on frames of that size again allocates nothing.
+//!
+//! A counting global allocator wraps the system one and counts allocations (and
+//! reallocations) made by the thread that enables counting, so the test harness's own
+//! threads do not disturb the count. The frames are drawn here (this test cannot use
+//! `follower-sim`, which would build a second copy of the detector): the marker's white
+//! square with its four discs at design.md's geometry, through an affine map (rotated, and
+//! squeezed as a tilt would), over a grey background with random dark blobs; one frame cuts
+//! the marker by the image edge and one holds no marker.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use follower_detector::marker::CIRCLES;
+use follower_detector::{Detection, Detector, DetectorConfig, Fit, GrayView};
+
+/// The system allocator, counting allocations of threads that asked to be counted.
+struct Counting;
+
+/// Allocations and reallocations counted so far.
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Whether this thread's allocations are counted. Const-initialised, so reading it
+    /// never allocates.
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_allocation() {
+    // `try_with`: during thread teardown the flag may already be gone.
+    if COUNTED.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every method forwards its arguments unchanged to `System`, which upholds the
+// `GlobalAlloc` contract; the counting beside it neither allocates nor touches the memory.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: the caller's guarantees for `layout` (non-zero size) are passed on as is.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        // SAFETY: as for `alloc`.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by this allocator, that is by `System`, with `layout`.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        // SAFETY: `ptr` was allocated by `System` with `layout`; the caller guarantees
+        // `new_size` is non-zero and valid for `layout`'s alignment.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn count_allocations(f: impl FnOnce()) -> usize {
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    f();
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTED.with(|c| c.set(false));
+    after - before
+}
+
+const W: usize = 640;
+const H: usize = 480;
+
+/// Where the marker goes: pixel of its top-left corner, pixels per unit, roll (radians,
+/// clockwise) and the squeeze of its x axis (cos of a tilt).
+#[derive(Clone, Copy)]
+struct Placement {
+    origin: [f64; 2],
+    unit_px: f64,
+    roll: f64,
+    squeeze: f64,
+}
+
+impl Placement {
+    /// Marker units of pixel position `p` (the inverse of the affine map).
+    fn to_units(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.roll.sin_cos();
+        let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
+        // Forward: p = origin + unit * R(roll) * diag(squeeze, 1) * u.
+        let (rx, ry) = (c * dx + s * dy, -s * dx + c * dy);
+        [rx / (self.unit_px * self.squeeze), ry / self.unit_px]
+    }
+}
+
+/// SplitMix64 for the blobs.
+fn mix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A frame: grey background (level 120) with 25 random dark blobs from `seed`, then the
+/// marker (paper 220, ink 25, 4 x 4 supersampled) if placed.
+fn frame(marker: Option<Placement>, seed: u64) -> Vec<u8> {
+    let mut img = vec![120u8; W * H];
+    let mut s = seed;
+    for _ in 0..25 {
+        let cx = (mix(&mut s) % W as u64) as f64;
+        let cy = (mix(&mut s) % H as u64) as f64;
+        let r = 2.0 + (mix(&mut s) % 14) as f64;
+        let level = (mix(&mut s) % 70) as u8;
+        for y in (cy - r).max(0.0) as usize..((cy + r + 1.0) as usize).min(H) {
+            for x in (cx - r).max(0.0) as usize..((cx + r + 1.0) as usize).min(W) {
+                if (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r * r {
+                    img[y * W + x] = level;
+                }
+            }
+        }
+    }
+    let Some(m) = marker else {
+        return img;
+    };
+    for y in 0..H {
+        for x in 0..W {
+            let mut sum = 0.0;
+            let mut on_paper = false;
+            for sy in 0..4 {
+                for sx in 0..4 {
+                    let p = [
+                        x as f64 - 0.375 + 0.25 * f64::from(sx),
+                        y as f64 - 0.375 + 0.25 * f64::from(sy),
+                    ];
+                    let [u, v] = m.to_units(p);
+                    if !((0.0..=8.0).contains(&u) && (0.0..=8.0).contains(&v)) {
+                        sum += f64::from(img[y * W + x]);
+                        continue;
+                    }
+                    on_paper = true;
+                    let ink = CIRCLES.iter().any(|c| {
+                        (u - c.center[0]).powi(2) + (v - c.center[1]).powi(2)
+                            <= (c.diameter / 2.0).powi(2)
+                    });
+                    sum += if ink { 25.0 } else { 220.0 };
+                }
+            }
+            if on_paper {
+                img[y * W + x] = (sum / 16.0).round() as u8;
+            }
+        }
+    }
+    img
+}
+
+/// The test frames: three markers in view (one rolled, one turned upside down and squeezed
+/// as by a 40-degree tilt, one cut by the left edge so that only TR and BR are in view) and
+/// one frame without a marker.
+fn frames() -> Vec<Vec<u8>> {
+    let deg = std::f64::consts::PI / 180.0;
+    vec![
+        frame(
+            Some(Placement {
+                origin: [250.0, 150.0],
+                unit_px: 10.0,
+                roll: 20.0 * deg,
+                squeeze: 1.0,
+            }),
+            1,
+        ),
+        frame(
+            Some(Placement {
+                origin: [450.0, 400.0],
+                unit_px: 7.0,
+                roll: 190.0 * deg,
+                squeeze: (40.0 * deg).cos(),
+            }),
+            2,
+        ),
+        frame(
+            Some(Placement {
+                origin: [-36.0, 200.0],
+                unit_px: 9.0,
+                roll: 0.0,
+                squeeze: 1.0,
+            }),
+            3,
+        ),
+        frame(None, 4),
+    ]
+}
+
+fn detect_all(d: &mut Detector, frames: &[Vec<u8>], out: &mut [Option<Detection>]) {
+    for (f, o) in frames.iter().zip(out.iter_mut()) {
+        let view = GrayView::new(f, W, H).expect("a 640x480 buffer");
+        *o = d.detect(&view);
+    }
+}
+
+fn assert_steady_state_allocates_nothing(config: DetectorConfig, name: &str) {
+    let frames = frames();
+    let mut d = Detector::new(config).expect("a valid config");
+    let mut warm = [None; 4];
+    // The first pass does allocate (the buffers grow), which the counter must see.
+    let first = count_allocations(|| detect_all(&mut d, &frames, &mut warm));
+    assert!(first > 0, "{name}: no allocation counted while warming up");
+    detect_all(&mut d, &frames, &mut warm);
+    let mut again = [None; 4];
+    let n = count_allocations(|| {
+        for _ in 0..3 {
+            detect_all(&mut d, &frames, &mut again);
+        }
+    });
+    assert_eq!(
+        n, 0,
+        "{name}: {n} allocations in 3 passes over 4 warmed-up frames"
+    );
+    assert_eq!(again, warm, "{name}: the answers changed");
+}
+
+/// One test (the counter is global, so two counting tests must not run at once).
+#[test]
+fn steady_state_detection_allocates_nothing() {
+    // The counter works: a Vec allocates once.
+    let n = count_allocations(|| {
+        let v: Vec<u8> = Vec::with_capacity(64);
+        std::hint::black_box(&v);
+    });
+    assert_eq!(n, 1, "the counting allocator does not count");
+
+    // The frames are what they should be for the default detector: the two whole markers
+    // are found with four circles and the marker-free frame gives nothing, so the count
+    // covers the whole pipeline, recognition included; the cut marker is found by its two
+    // circles in view, through the recogniser's image-edge paths.
+    let frames = frames();
+    let mut d = Detector::new(DetectorConfig::default()).expect("the default config");
+    let mut got = [None; 4];
+    detect_all(&mut d, &frames, &mut got);
+    for (i, g) in got.iter().take(2).enumerate() {
+        assert_eq!(g.map(|g| g.count()), Some(4), "frame {i}: {g:?}");
+    }
+    assert!(got[3].is_none(), "marker-free frame: {:?}", got[3]);
+    assert_eq!(
+        got[2].map(|g| g.fit),
+        Some(Fit::TwoCircles),
+        "cut frame: {:?}",
+        got[2]
+    );
+
+    assert_steady_state_allocates_nothing(DetectorConfig::default(), "default");
+    assert_steady_state_allocates_nothing(DetectorConfig::seed(), "seed");
+}
