@@ -40,7 +40,8 @@ pub struct DetectorConfig {
     /// Smallest minor/major axis ratio a circle may show (cos of the largest tilt), 0.2..=1.
     pub min_axis_ratio: f64,
     /// Adaptive mode: least grey-level difference between a neighbourhood's darkest and
-    /// brightest pixel for it to be thresholded locally (flatter areas count as bright).
+    /// brightest pixel for it to be thresholded locally (it must also reach a quarter of the
+    /// local paper level); flatter tiles are wholly dark or wholly bright.
     pub min_contrast: u8,
     /// Adaptive mode: tile side in pixels (4..=64); the neighbourhood is 3x3 tiles.
     pub tile_size: usize,

@@ -331,7 +331,9 @@ impl Recognizer {
             // Two circles are the weakest evidence (a dot grid seen in perspective offers
             // many pairs): their size ratio must be close to the table's.
             let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
-            let s = (cs.area / cl.area).sqrt() / (small.diameter() / large.diameter());
+            let ink = cl.ink.min(cs.ink);
+            let area = |c: &Candidate| c.darkness / (c.paper - ink).max(1.0);
+            let s = (area(&cs) / area(&cl)).sqrt() / (small.diameter() / large.diameter());
             if (s - 1.0).abs() > 0.07 + 0.3 / cs.diameter().max(1.0) {
                 return None;
             }

@@ -91,7 +91,7 @@ struct Placement {
 
 impl Placement {
     /// Marker units of pixel position `p` (the inverse of the affine map).
-    fn to_units(&self, p: [f64; 2]) -> [f64; 2] {
+    fn units_of(&self, p: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.roll.sin_cos();
         let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
         // Forward: p = origin + unit * R(roll) * diag(squeeze, 1) * u.
@@ -140,7 +140,7 @@ fn frame(marker: Option<Placement>, seed: u64) -> Vec<u8> {
                         x as f64 - 0.375 + 0.25 * f64::from(sx),
                         y as f64 - 0.375 + 0.25 * f64::from(sy),
                     ];
-                    let [u, v] = m.to_units(p);
+                    let [u, v] = m.units_of(p);
                     if !((0.0..=8.0).contains(&u) && (0.0..=8.0).contains(&v)) {
                         sum += f64::from(img[y * W + x]);
                         continue;
