@@ -7,6 +7,11 @@ mod cli_config;
 mod cli_detect;
 mod cli_marker;
 mod cli_render;
+mod detector_accuracy;
+mod detector_degradation;
+mod detector_recognition;
+mod detector_robustness;
+mod detector_support;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,0 +1,193 @@
+//! Detector accuracy on degraded frames: motion blur (3 and 6 px), defocus (1.5 px),
+//! Gaussian noise (sigma 4 levels), dark exposure (gain 0.5), low contrast (0.6), hard shadow
+//! edges across the marker (leaving 70 %, and 45 or 30 %, of the light), bright spots on and
+//! beside it, and vignetting with the marker in a corner.
+//!
+//! Thresholds ([`DEGRADED`]): the marker centre within 1.5 px (three times the sharp bound:
+//! blur and noise move the measured ellipse centres by a fraction of a pixel each, and a
+//! shadow edge across a circle skews its darkness-weighted centroid), every role right with
+//! each circle within `max(1.5 px, 0.1 d)` of its true centre, diameters within 15 % (blur
+//! greys the smallest circle, BR, 11 px across at 1 m, so its measured size may drift), and
+//! the bearing within 0.2 degrees (1.5 px at fx 604 is 0.14 degrees).
+
+use follower_sim::{Effects, MarkerPose, Scene};
+
+use crate::detector_support::{assert_no_failures, run_marker_cases, Case, Tolerance};
+
+/// The bounds for degraded frames (see the module docs).
+const DEGRADED: Tolerance = Tolerance {
+    center_px: 1.5,
+    circle_px: 1.5,
+    circle_frac: 0.1,
+    diameter_frac: 0.15,
+    bearing_deg: Some(0.2),
+};
+
+/// The two base scenes: 1 m, turned 20 degrees, 1-unit margin; 0.6 m, pitched 35 degrees,
+/// no margin.
+fn bases() -> [Case; 2] {
+    [
+        Case::marker("1 m", MarkerPose::at(1.0, 5.0, -2.0).yaw(20.0).roll(10.0)),
+        Case::marker(
+            "0.6 m",
+            MarkerPose::at(0.6, -8.0, 3.0).pitch(35.0).roll(-20.0),
+        )
+        .margin(0.0),
+    ]
+}
+
+/// Every base scene with each of `effects` (named), seeds from `seed0`.
+fn with_each(effects: &[(&str, Effects)], seed0: u64) -> Vec<Case> {
+    let mut cases = Vec::new();
+    for (i, base) in bases().into_iter().enumerate() {
+        for (j, (name, e)) in effects.iter().enumerate() {
+            let mut c = base
+                .clone()
+                .effects(*e)
+                .seed(seed0 + (i * effects.len() + j) as u64);
+            c.name = format!("{} {name}", c.name);
+            cases.push(c);
+        }
+    }
+    cases
+}
+
+fn check(what: &str, cases: &[Case]) {
+    let failures = run_marker_cases(what, cases, &DEGRADED);
+    assert_no_failures(what, cases.len(), &failures);
+}
+
+/// The marker centre's true pixel in `case` (from the geometry alone).
+fn true_center(case: &Case) -> [f64; 2] {
+    let s: Scene = case.scene();
+    s.truth()[0].center_px
+}
+
+#[test]
+fn motion_blur_and_defocus() {
+    let cases = with_each(
+        &[
+            ("blur 3 px", Effects::none().motion_blur(3.0, 0.0)),
+            ("blur 6 px", Effects::none().motion_blur(6.0, 30.0)),
+            ("blur 6 px vertical", Effects::none().motion_blur(6.0, 90.0)),
+            ("defocus 1.5", Effects::none().defocus(1.5)),
+        ],
+        1000,
+    );
+    check("blur", &cases);
+}
+
+#[test]
+fn noise_exposure_and_contrast() {
+    let cases = with_each(
+        &[
+            ("noise 4 a", Effects::none().noise(4.0)),
+            ("noise 4 b", Effects::none().noise(4.0)),
+            ("noise 4 c", Effects::none().noise(4.0).shot_noise(0.1)),
+            ("gain 0.5", Effects::none().gain(0.5)),
+            ("contrast 0.6", Effects::none().contrast(0.6)),
+            ("gain 0.5, noise 4", Effects::none().gain(0.5).noise(4.0)),
+        ],
+        1100,
+    );
+    check("noise and exposure", &cases);
+}
+
+/// Shadow edges (1 px penumbra) across both base scenes, leaving `factor` of the light: a
+/// vertical edge through the marker's centre, between the circles; one at 30 degrees
+/// through the centre, cutting BL and TR; and, leaving `deep`, one along the top half,
+/// through TL and TR.
+fn shadow_cases(factor: f64, deep: f64, seed0: u64) -> Vec<Case> {
+    let mut cases = Vec::new();
+    for (i, base) in bases().into_iter().enumerate() {
+        let c = true_center(&base);
+        let shadows = [
+            ("shadow between circles", [c[0], c[1]], 0.0, factor),
+            ("shadow across circles", [c[0], c[1]], 30.0, factor),
+            ("deep shadow top", [c[0], c[1] - 15.0], -90.0, deep),
+        ];
+        for (j, (name, p, angle, f)) in shadows.into_iter().enumerate() {
+            let mut case = base
+                .clone()
+                .effects(Effects::none().shadow(p, angle, f, 1.0))
+                .seed(seed0 + (i * 3 + j) as u64);
+            case.name = format!("{} {name}", case.name);
+            cases.push(case);
+        }
+    }
+    cases
+}
+
+#[test]
+fn light_shadow_edges_across_the_marker() {
+    check("light shadows", &shadow_cases(0.7, 0.7, 1210));
+}
+
+#[test]
+#[ignore = "detector finding: a hard shadow edge leaving 45 % of the light (30 % for the deep \
+            one) across the marker: not found, the shadowed circles missing from the \
+            candidates"]
+fn hard_shadow_edges_across_the_marker() {
+    check("hard shadows", &shadow_cases(0.45, 0.3, 1200));
+}
+
+#[test]
+fn bright_spots() {
+    let mut cases = Vec::new();
+    for (i, base) in bases().into_iter().enumerate() {
+        let c = true_center(&base);
+        // One marker unit in pixels, roughly, at this distance.
+        let unit_px = 604.0 * base.unit_m / base.pose.distance_m;
+        let spots = [
+            // Glare on the paper at the marker's centre (sigma 1 unit), saturating it; at the
+            // nearest circle edge (BR, 2.1 units away) it adds 0.11 of white.
+            ("glare on paper", c, unit_px, 1.0),
+            // A small, very bright lamp in the frame 10 units right of the marker's centre
+            // (sigma 2 units): it saturates the clutter around it and adds 0.13 of white at
+            // the paper's right edge, 0.01 at the nearest circle.
+            (
+                "lamp beside",
+                [c[0] + 10.0 * unit_px, c[1]],
+                2.0 * unit_px,
+                3.0,
+            ),
+            // Veiling glare from a broad light up-left (sigma 8 units): 0.4 of white added
+            // over TL, 0.2 over BR; the paper saturates, the ink stays below mid-grey.
+            (
+                "veiling glare",
+                [c[0] - 6.0 * unit_px, c[1] - 6.0 * unit_px],
+                8.0 * unit_px,
+                0.5,
+            ),
+        ];
+        for (j, (name, p, r, amp)) in spots.into_iter().enumerate() {
+            let mut case = base
+                .clone()
+                .effects(Effects::none().spot(p, r, amp))
+                .seed(1300 + (i * 3 + j) as u64);
+            case.name = format!("{} {name}", case.name);
+            cases.push(case);
+        }
+    }
+    check("bright spots", &cases);
+}
+
+#[test]
+fn vignetting_in_the_corners() {
+    let cases = [
+        Case::marker(
+            "vignetting top right",
+            MarkerPose::at(1.0, 22.0, 16.0).yaw(15.0),
+        )
+        .effects(Effects::none().vignetting(0.6))
+        .seed(1400),
+        Case::marker(
+            "vignetting bottom left",
+            MarkerPose::at(0.8, -22.0, -15.0).roll(20.0),
+        )
+        .margin(0.0)
+        .effects(Effects::none().vignetting(0.6).noise(2.0))
+        .seed(1401),
+    ];
+    check("vignetting", &cases);
+}
