@@ -354,11 +354,10 @@ fn marker_free_clutter_gives_nothing() {
 /// * density 4, seed 69: four specks near (603, 360) once taken for all four circles, with
 ///   diameters 2.1 (TL), 6.4 (TR), 3.5 (BR), 4.7 (BL) px that no marker view can have (no
 ///   longer detected since the detector's current changes; kept as a regression case).
+///
+/// The two-circle cases stopped once two-circle detections needed both circles to be at
+/// least 8 px across.
 #[test]
-#[ignore = "detector finding: false positives on marker-free clutter: density 2 seed 2523 \
-            (TwoCircles, centre (524.0, 4.3), TR (534.7, 11.8) d 11.6, BR (511.7, 15.4) \
-            d 6.8) and density 1 seed 9 (TwoCircles, centre (639.6, 320.7), BR (625.9, \
-            330.1) d 7.6, BL (633.2, 308.9) d 9.8)"]
 fn known_clutter_false_positives() {
     let mut failures = Vec::new();
     for (density, seed) in [(2.0, 2523), (1.0, 9), (4.0, 69)] {
@@ -392,8 +391,8 @@ fn known_clutter_false_positives() {
 
 /// 300 marker-free clutter frames (densities 1, 2 and 4, seeds 0..100): no detection.
 #[test]
-#[ignore = "heavy sweep (300 renders, about 45 s in debug, 13 s in release); fails: \
-            density 1 seed 9 is detected (see known_clutter_false_positives)"]
+#[ignore = "heavy sweep (300 renders, about 45 s in debug, 13 s in release): \
+            cargo test --release -p follower --test integration -- --ignored"]
 fn marker_free_clutter_sweep() {
     let mut failures = Vec::new();
     for density in [1.0, 2.0, 4.0] {

@@ -37,6 +37,8 @@ const MATCH_UNITS_REFIT: f64 = 0.6;
 const RECOVER_WINDOW_SCALE: f64 = 1.5;
 /// Where between a circle's ink and its paper a paper point must lie to count as bright.
 const PAPER_LEVEL: f64 = 0.6;
+/// Smallest diameter, pixels, of either circle of a two-circle detection.
+const MIN_TWO_CIRCLE_DIAMETER_PX: f64 = 8.0;
 /// Relative tolerance on the whitened pair distance.
 const PAIR_DISTANCE_TOL: f64 = 0.22;
 
@@ -331,6 +333,11 @@ impl Recognizer {
             // Two circles are the weakest evidence (a dot grid seen in perspective offers
             // many pairs): their size ratio must be close to the table's.
             let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
+            // Two small dots are common in clutter and say little: both must be large
+            // enough for their sizes and shapes to be measured well.
+            if cs.diameter() < MIN_TWO_CIRCLE_DIAMETER_PX {
+                return None;
+            }
             let ink = cl.ink.min(cs.ink);
             let area = |c: &Candidate| c.darkness / (c.paper - ink).max(1.0);
             let s = (area(&cs) / area(&cl)).sqrt() / (small.diameter() / large.diameter());
