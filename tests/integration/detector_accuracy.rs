@@ -105,9 +105,6 @@ fn view_edges_without_margin() {
 /// (perspective); the marker centre must still be within 0.5 px, so the fitted map has to
 /// account for it rather than map the ellipse centres.
 #[test]
-#[ignore = "detector finding: at 0.3 m with 20..60 degrees of tilt the marker centre is \
-            0.6-0.7 px off, the homography being fitted to ellipse centres (up to 1.0 px \
-            from the projected disc centres)"]
 fn close_tilted_marker_centre_is_perspective_correct() {
     let rows: [PoseRow; 3] = [
         (0.3, 5.0, -3.0, 20.0, 0.0, 10.0, MARKER_M),

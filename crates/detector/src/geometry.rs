@@ -192,6 +192,43 @@ pub fn invert3(h: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     Some(out)
 }
 
+/// Centre of the ellipse that a homography `h` (marker units to pixels) makes of the circle
+/// of `radius` around `center`. Perspective moves it off `apply_h(h, center)`, the image of the
+/// circle's centre, towards the side nearer the camera: by up to a pixel for a large circle
+/// seen close and tilted.
+///
+/// ```
+/// use follower_detector::geometry::projected_circle_center;
+/// // Under an affine map the ellipse is centred on the image of the centre.
+/// let h = [[10.0, 2.0, 50.0], [-1.0, 9.0, 40.0], [0.0, 0.0, 1.0]];
+/// let c = projected_circle_center(&h, [2.0, 2.0], 1.5).unwrap();
+/// assert!((c[0] - 74.0).abs() < 1e-9 && (c[1] - 56.0).abs() < 1e-9);
+/// ```
+pub fn projected_circle_center(h: &[[f64; 3]; 3], center: P2, radius: f64) -> Option<P2> {
+    let hm = Matrix3::from_fn(|r, c| h[r][c]);
+    let hi = hm.try_inverse()?;
+    let (cx, cy) = (center[0], center[1]);
+    let conic = Matrix3::new(
+        1.0,
+        0.0,
+        -cx,
+        0.0,
+        1.0,
+        -cy,
+        -cx,
+        -cy,
+        cx * cx + cy * cy - radius * radius,
+    );
+    let q = hi.transpose() * conic * hi;
+    let (a, b, c, d, e) = (q[(0, 0)], q[(0, 1)], q[(1, 1)], q[(0, 2)], q[(1, 2)]);
+    let det = a * c - b * b;
+    if !is_positive(det.abs()) || !det.is_finite() {
+        return None;
+    }
+    // The centre solves [a b; b c] x = -[d; e].
+    Some([(-d * c + e * b) / det, (-e * a + d * b) / det])
+}
+
 /// Jacobian of a homography at `p` (row-major 2x2): the local affine map around `p`.
 pub fn jacobian_h(h: &[[f64; 3]; 3], p: P2) -> [[f64; 2]; 2] {
     let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];

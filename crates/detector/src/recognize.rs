@@ -21,8 +21,8 @@
 use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
-    apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm, sub, sym2_pow,
-    Affine, M2,
+    apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm,
+    projected_circle_center, sub, sym2_pow, Affine, M2,
 };
 use crate::marker::{for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
@@ -452,6 +452,30 @@ impl Recognizer {
             }
         }
         let paper_frac = bright as f64 / seen as f64;
+
+        // With four circles the map is a homography, and perspective moves each ellipse's
+        // centre off the image of its circle's centre: take that offset out of the measured
+        // centres and refit (twice: the offset depends on the map a little).
+        if count == 4 {
+            for _ in 0..2 {
+                let mut dst = [[0.0; 2]; 4];
+                for role in Role::ALL {
+                    let c = h.circles[role.index()]?;
+                    let e = projected_circle_center(&hom, role.center(), role.diameter() / 2.0)?;
+                    let p = apply_h(&hom, role.center());
+                    dst[role.index()] = [c.center[0] - (e[0] - p[0]), c.center[1] - (e[1] - p[1])];
+                }
+                let src = Role::ALL.map(|r| r.center());
+                hom = fit_homography4(&src, &dst)?;
+            }
+            for role in Role::ALL {
+                if let Some(c) = h.circles[role.index()].as_mut() {
+                    let e = projected_circle_center(&hom, role.center(), role.diameter() / 2.0)?;
+                    let p = apply_h(&hom, role.center());
+                    c.center = [c.center[0] - (e[0] - p[0]), c.center[1] - (e[1] - p[1])];
+                }
+            }
+        }
 
         // Residual: measured centres against the final map.
         let mut rss = 0.0;
