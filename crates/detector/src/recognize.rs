@@ -217,7 +217,9 @@ impl Recognizer {
                     if e > tol {
                         continue;
                     }
-                    let ratio = cm.area / pred_area;
+                    // Sizes by darkness against the pair's larger circle's ink: blur inflates a
+                    // small circle's outline, not its darkness.
+                    let ratio = cm.darkness / (cm.paper - ci.ink).max(1.0) / pred_area;
                     if !(0.5..=2.0).contains(&ratio) {
                         continue;
                     }
