@@ -12,9 +12,15 @@
 //! 3. [`label`]: 8-connected components over pixel runs, accumulating each blob's area,
 //!    bounding box and first and second moments in the same pass;
 //! 4. [`filter`]: size, shape (bounding-box ratio or moment ellipse), black-circle and
-//!    white-surround tests, and sub-pixel refinement of each candidate on the grey levels;
+//!    white-surround tests, and sub-pixel refinement on the grey levels (darkness-weighted
+//!    centre, blur-proof darkness sum, ellipse at the circle's own midpoint threshold);
 //! 5. [`recognize`]: pair hypotheses from design.md's pair table, prediction of the other
 //!    circles through the fitted map, verification, chirality, role assignment.
+//!
+//! Beside them: [`marker`] (the marker's exact geometry), [`geometry`] (the small fixed-size
+//! maps recognition fits), [`pinhole`] (distance and bearing from a detection), and the
+//! input and output types ([`GrayView`], [`Detection`]). `docs/detector.md` explains the
+//! method, the settings and the measured figures.
 //!
 //! ```
 //! use follower_detector::{Detector, DetectorConfig, GrayView};
@@ -23,6 +29,8 @@
 //! let frame = GrayView::new(&blank, 64, 48).unwrap();
 //! assert!(detector.detect(&frame).is_none());
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod config;
 pub mod detection;
@@ -48,6 +56,10 @@ use filter::{Candidate, CandidateFilter};
 use label::Labeler;
 use recognize::Recognizer;
 use threshold::BitImage;
+
+/// Largest frame side, pixels, the detector works on; larger frames give no detection
+/// (the moment sums are exact 64-bit integers up to this size).
+pub const MAX_SIDE: usize = 16384;
 
 /// Counts from the last frame, for diagnostics and benchmarks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -111,11 +123,15 @@ impl Detector {
         &self.candidates
     }
 
-    /// Finds the marker in `frame`, or `None`. Never panics, whatever the size or content.
+    /// Finds the marker in `frame`, or `None`. Never panics, whatever the size or content;
+    /// frames smaller than 8 x 8 or with a side over [`MAX_SIDE`] give `None`.
     pub fn detect(&mut self, frame: &GrayView<'_>) -> Option<Detection> {
         self.stats = FrameStats::default();
         self.candidates.clear();
         if frame.width() < 8 || frame.height() < 8 {
+            return None;
+        }
+        if frame.width() > MAX_SIDE || frame.height() > MAX_SIDE {
             return None;
         }
         self.stats.threshold = self
