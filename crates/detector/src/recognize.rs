@@ -308,7 +308,11 @@ impl Recognizer {
             // It must be there: dark at the predicted centre, and, measured on the grey levels
             // in a wider window (the prediction is approximate), holding at least half the
             // darkness of a circle of the predicted size (blur does not change that sum).
-            if img.sample(pred[0], pred[1])? > ink + 0.5 * (paper - ink) {
+            // Blur greys a circle's centre the more, the smaller the circle: the seen circles
+            // tell how much (each one's contrast against the darkest's), and a smaller missing
+            // circle is expected greyer in proportion to its size.
+            let depth = expected_depth(&h, role);
+            if img.sample(pred[0], pred[1])? > paper - 0.5 * depth * (paper - ink) {
                 return None;
             }
             let got = refine(img, pred, (sa, sb, ang), (ink, paper), RECOVER_WINDOW_SCALE)?;
@@ -707,6 +711,34 @@ fn cov_from_jacobian(j: &[[f64; 2]; 2], rho: f64) -> [f64; 3] {
         k * (j[1][0] * j[1][0] + j[1][1] * j[1][1]),
         k * (j[0][0] * j[1][0] + j[0][1] * j[1][1]),
     ]
+}
+
+/// How dark, at the least, as a fraction of the full ink contrast, the centre of the missing
+/// circle `role` is expected to be: the smallest seen circle's fraction, scaled by the size
+/// ratio when the missing circle is smaller (a circle's centre greys as blur grows past its
+/// size).
+fn expected_depth(h: &Hypothesis, role: Role) -> f64 {
+    let circles = || {
+        Role::ALL
+            .iter()
+            .filter_map(|r| h.circles[r.index()].map(|c| (*r, c)))
+    };
+    let ink = circles().map(|(_, c)| c.ink).fold(f64::INFINITY, f64::min);
+    let Some((small_role, small)) =
+        circles().min_by(|a, b| a.0.diameter().total_cmp(&b.0.diameter()))
+    else {
+        return 1.0;
+    };
+    let full = small.paper - ink;
+    if !is_positive(full) {
+        return 1.0;
+    }
+    // A centre stays at full depth while the blur is shorter than the circle: a seen circle
+    // at full depth bounds the blur by its own size, and a smaller circle may be greyed by
+    // up to their size ratio.
+    let depth = ((small.paper - small.ink) / full).clamp(0.0, 1.0);
+    let scale = (role.diameter() / small_role.diameter()).min(1.0);
+    (depth * scale).clamp(0.3, 1.0)
 }
 
 /// Mean ink and paper levels of a hypothesis' circles.
