@@ -352,6 +352,15 @@ impl Recognizer {
             }
         }
 
+        // A marker whose smallest circle would be under the smallest diameter considered is
+        // too small to have been seen: specks in clutter, not a marker.
+        {
+            let j = jacobian_h(&hom, Role::BR.center());
+            let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            if !is_positive(det_j) || Role::BR.diameter() * det_j.sqrt() < cfg.min_diameter_px {
+                return None;
+            }
+        }
         // Every circle's size must agree with one scale. Sizes come from the darkness, which
         // blur spreads without changing its sum: the area is the darkness over the marker's
         // ink contrast (the darkest circle's, as blur greys a small circle's centre).
@@ -381,14 +390,16 @@ impl Recognizer {
             }
             logs[nl] = (area / pred_area).ln();
             let inv = inv2(&j)?;
-            diam[nl] = c.diameter();
+            // Tolerances follow the size the map predicts, not the measured one, which a
+            // wrong hypothesis may have found far too small.
+            diam[nl] = 2.0 * (pred_area / PI).sqrt();
             nl += 1;
             // Its ellipse must have the shape the map predicts: whitened by the map, the
             // circle's covariance is round (strictly so for two circles, the weakest case).
             let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
             let m = congruence(&inv, c.cov);
             let (m1, m2, _) = crate::geometry::eig_sym2(m);
-            if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / c.diameter().max(1.0) {
+            if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / diam[nl - 1].max(1.0) {
                 return None;
             }
         }
