@@ -22,7 +22,7 @@ use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
     apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm,
-    projected_circle_center, sub, sym2_pow, Affine, M2,
+    projected_circle_center, sub, sym2_pow, Affine, M2, P2,
 };
 use crate::marker::{for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
@@ -59,8 +59,9 @@ pub struct Recognizer {
 /// A hypothesis being verified.
 #[derive(Clone, Copy, Debug)]
 struct Hypothesis {
-    /// Candidate per role (index into the candidate slice, or a recovered circle).
+    /// The circle measured for each role (a candidate, or one recovered from the grey levels).
     circles: [Option<Candidate>; 4],
+    /// The candidate index taken for each role.
     taken: [Option<u32>; 4],
 }
 
@@ -181,10 +182,9 @@ impl Recognizer {
         cfg: &DetectorConfig,
         (i, large): (usize, Role),
         (j, small): (usize, Role),
-        (wi, si): ([[f64; 2]; 2], [[f64; 2]; 2]),
+        (wi, si): (M2, M2),
     ) -> Option<(f64, Detection)> {
         let (ci, cj) = (&cands[i], &cands[j]);
-        let mut map = pair_affine(ci, cj, large, small, &wi, &si);
         let mut h = Hypothesis {
             circles: [None; 4],
             taken: [None; 4],
@@ -193,50 +193,12 @@ impl Recognizer {
         h.taken[large.index()] = Some(i as u32);
         h.circles[small.index()] = Some(*cj);
         h.taken[small.index()] = Some(j as u32);
-
-        // Predict and take the other circles, refitting as they come.
-        let mut tol = MATCH_UNITS;
-        for _round in 0..2 {
-            let inv = map.inv_linear()?;
-            let det_a = map.det();
-            if det_a <= 0.0 {
-                return None;
-            }
-            for role in Role::ALL {
-                if h.circles[role.index()].is_some() {
-                    continue;
-                }
-                let pred = map.apply(role.center());
-                let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_a;
-                let mut pick: Option<(f64, u32)> = None;
-                for (m, cm) in cands.iter().enumerate() {
-                    if h.taken.contains(&Some(m as u32)) {
-                        continue;
-                    }
-                    let e = norm(mul2(&inv, sub(cm.center, pred)));
-                    if e > tol {
-                        continue;
-                    }
-                    // Sizes by darkness against the pair's larger circle's ink: blur inflates a
-                    // small circle's outline, not its darkness.
-                    let ratio = cm.darkness / (cm.paper - ci.ink).max(1.0) / pred_area;
-                    if !(0.5..=2.0).contains(&ratio) {
-                        continue;
-                    }
-                    if pick.is_none_or(|(b, _)| e < b) {
-                        pick = Some((e, m as u32));
-                    }
-                }
-                if let Some((_, m)) = pick {
-                    h.circles[role.index()] = Some(cands[m as usize]);
-                    h.taken[role.index()] = Some(m);
-                }
-            }
-            if h.count() >= 3 {
-                map = fit_affine_roles(&h)?;
-            }
-            tol = MATCH_UNITS_REFIT;
-        }
+        take_predicted(
+            &mut h,
+            cands,
+            pair_affine(ci, cj, large, small, &wi, &si),
+            ci.ink,
+        )?;
 
         // Refine the circles taken (on the grey levels, sub-pixel) and refit the map.
         for role in Role::ALL {
@@ -244,7 +206,7 @@ impl Recognizer {
                 h.circles[role.index()] = Some(self.refine_candidate(img, cands, m as usize)?);
             }
         }
-        map = match h.count() {
+        let map = match h.count() {
             2 => {
                 let (ci, cj) = (h.circles[large.index()]?, h.circles[small.index()]?);
                 let (wi, si) = (sym2_pow(ci.cov, -0.5)?, sym2_pow(ci.cov, 0.5)?);
@@ -253,285 +215,387 @@ impl Recognizer {
             _ => fit_affine_roles(&h)?,
         };
 
-        // Final map, then recover circles that should be visible but were not candidates.
+        // Recover the circles that should be visible but were not candidates.
         let mut hom = final_map(&h, &map)?;
-        let (ink, paper) = levels(&h);
-        let mut recovered = false;
-        let mut partly_seen = 0;
-        let mut cut = [false; 4];
-        for role in Role::ALL {
-            if h.circles[role.index()].is_some() {
-                continue;
-            }
-            let pred = apply_h(&hom, role.center());
-            let j = jacobian_h(&hom, role.center());
-            let rho = role.diameter() / 2.0;
-            let cov = cov_from_jacobian(&j, rho);
-            let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
-            if !is_positive(l2) {
-                return None;
-            }
-            let (sa, sb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
-            let margin = sa + 2.0;
-            let inside = pred[0] - margin >= 0.0
-                && pred[1] - margin >= 0.0
-                && pred[0] + margin <= img.width() as f64 - 1.0
-                && pred[1] + margin <= img.height() as f64 - 1.0;
-            if !inside {
-                cut[role.index()] = true;
-                // Cut by the image edge: what part of it is in view must be dark.
-                let (mut in_view, mut dark) = (0, 0);
-                for k in 0..9 {
-                    let (cs, sn) = if k == 0 {
-                        (0.0, 0.0)
-                    } else {
-                        let t = (k - 1) as f64 * PI / 4.0;
-                        (0.55 * t.cos(), 0.55 * t.sin())
-                    };
-                    let u = [role.center()[0] + cs * rho, role.center()[1] + sn * rho];
-                    let q = apply_h(&hom, u);
-                    if let Some(v) = img.sample(q[0], q[1]) {
-                        in_view += 1;
-                        if v < ink + 0.5 * (paper - ink) {
-                            dark += 1;
-                        }
-                    }
-                }
-                if in_view > 0 {
-                    if (dark as f64) < 0.75 * in_view as f64 {
-                        return None;
-                    }
-                    partly_seen += 1;
-                }
-                continue;
-            }
-            // It must be there: dark at the predicted centre, and, measured on the grey levels
-            // in a wider window (the prediction is approximate), holding at least half the
-            // darkness of a circle of the predicted size (blur does not change that sum).
-            // Blur greys a circle's centre the more, the smaller the circle: the seen circles
-            // tell how much (each one's contrast against the darkest's), and a smaller missing
-            // circle is expected greyer in proportion to its size.
-            let depth = expected_depth(&h, role);
-            if img.sample(pred[0], pred[1])? > paper - 0.5 * depth * (paper - ink) {
-                return None;
-            }
-            let got = refine(img, pred, (sa, sb, ang), (ink, paper), RECOVER_WINDOW_SCALE)?;
-            let expected = PI * sa * sb * (paper - ink);
-            if got.darkness < 0.5 * expected {
-                return None;
-            }
-            let inv = inv2(&j)?;
-            if norm(mul2(&inv, sub(got.center, pred))) > MATCH_UNITS_REFIT {
-                return None;
-            }
-            h.circles[role.index()] = Some(got);
-            recovered = true;
-        }
-        if recovered {
-            let aff = fit_affine_roles(&h).unwrap_or(map);
-            hom = final_map(&h, &aff)?;
+        let edge = recover_missing(img, &mut h, &hom)?;
+        if edge.recovered {
+            hom = final_map(&h, &fit_affine_roles(&h).unwrap_or(map))?;
         }
         let count = h.count();
         if count == 2 {
             if !cfg.allow_two_circles {
                 return None;
             }
-            // Two circles are the weakest evidence (a dot grid seen in perspective offers
-            // many pairs): their size ratio must be close to the table's.
-            let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
-            // Two small dots are common in clutter and say little: both must be large
-            // enough for their sizes and shapes to be measured well.
-            if cs.diameter() < MIN_TWO_CIRCLE_DIAMETER_PX {
-                return None;
-            }
-            let ink = cl.ink.min(cs.ink);
-            let area = |c: &Candidate| c.darkness / (c.paper - ink).max(1.0);
-            let s = (area(&cs) / area(&cl)).sqrt() / (small.diameter() / large.diameter());
-            if (s - 1.0).abs() > 0.07 + 0.3 / cs.diameter().max(1.0) {
-                return None;
-            }
+            two_circle_evidence(&h, large, small)?;
         }
-
-        // A marker whose smallest circle would be under the smallest diameter considered is
-        // too small to have been seen: specks in clutter, not a marker.
-        {
-            let j = jacobian_h(&hom, Role::BR.center());
-            let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            if !is_positive(det_j) || Role::BR.diameter() * det_j.sqrt() < cfg.min_diameter_px {
-                return None;
-            }
-        }
-        // Every circle's size must agree with one scale. Sizes come from the darkness, which
-        // blur spreads without changing its sum: the area is the darkness over the marker's
-        // ink contrast (the darkest circle's, as blur greys a small circle's centre).
-        let ink_m = h
-            .circles
-            .iter()
-            .flatten()
-            .map(|c| c.ink)
-            .fold(f64::INFINITY, f64::min);
-        let mut logs = [0.0; 4];
-        let mut diam = [0.0; 4];
-        let mut nl = 0;
-        for role in Role::ALL {
-            let Some(c) = h.circles[role.index()] else {
-                continue;
-            };
-            let j = jacobian_h(&hom, role.center());
-            let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            if det_j <= 0.0 {
-                return None; // mirrored or folded
-            }
-            let rho = role.diameter() / 2.0;
-            let pred_area = PI * rho * rho * det_j;
-            let area = c.darkness / (c.paper - ink_m).max(1.0);
-            if !is_positive(area) {
-                return None;
-            }
-            logs[nl] = (area / pred_area).ln();
-            let inv = inv2(&j)?;
-            // Tolerances follow the size the map predicts, not the measured one, which a
-            // wrong hypothesis may have found far too small.
-            diam[nl] = 2.0 * (pred_area / PI).sqrt();
-            nl += 1;
-            // Its ellipse must have the shape the map predicts: whitened by the map, the
-            // circle's covariance is round (strictly so for two circles, the weakest case).
-            let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
-            let m = congruence(&inv, c.cov);
-            let (m1, m2, _) = crate::geometry::eig_sym2(m);
-            if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / diam[nl - 1].max(1.0) {
-                return None;
-            }
-        }
-        let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
-        let mut size_dev: f64 = 0.0;
-        for (idx, d) in diam[..nl].iter().enumerate() {
-            // Log-area tolerance: 0.18 for measurement and perspective, plus a pixel of
-            // diameter error (log area error 2/D per pixel, halved: errors are rarely a full
-            // pixel on every circle).
-            let allowed = 0.18 + 1.2 / d.max(1.0);
-            let dev = (logs[idx] - mean_log).abs();
-            if dev > allowed {
-                return None;
-            }
-            size_dev = size_dev.max(dev / allowed);
-        }
+        let size_dev = sizes_and_shapes(&h, &hom, cfg)?;
         if count == 4 {
-            // The four-corner test: the affine residual of the four centres stays small
-            // (perspective bends a square only so much).
-            let aff = fit_affine_roles(&h)?;
-            let inv = aff.inv_linear()?;
-            for role in Role::ALL {
-                let c = h.circles[role.index()]?;
-                let e = norm(mul2(&inv, sub(c.center, aff.apply(role.center()))));
-                if e > 0.6 {
-                    return None;
+            four_corner_test(&h)?;
+        }
+        let paper_frac = paper_evidence(img, &hom, &h, &edge, &self.paper_grid)?;
+        if count == 4 {
+            hom = correct_perspective(&mut h, hom)?;
+        }
+        let det = into_detection(&h, hom, paper_frac, size_dev);
+        Some((count as f64 + det.confidence, det))
+    }
+}
+
+/// What the recovery of missing circles found about the image edge.
+#[derive(Clone, Copy, Debug, Default)]
+struct EdgeView {
+    /// Roles whose circle the image edge cuts or hides.
+    cut: [bool; 4],
+    /// How many cut circles show a dark part in view.
+    partly_seen: usize,
+    /// Whether a circle was recovered from the grey levels.
+    recovered: bool,
+}
+
+/// Predicts the circles `h` lacks through `map`, takes the nearest fitting candidates, and
+/// refits; twice, the second time tighter. `ink` is the pair's larger circle's ink level
+/// (blur greys the smaller circles, not the largest).
+fn take_predicted(
+    h: &mut Hypothesis,
+    cands: &[Candidate],
+    mut map: Affine,
+    ink: f64,
+) -> Option<()> {
+    let mut tol = MATCH_UNITS;
+    for _round in 0..2 {
+        let inv = map.inv_linear()?;
+        let det_a = map.det();
+        if det_a <= 0.0 {
+            return None;
+        }
+        for role in Role::ALL {
+            if h.circles[role.index()].is_some() {
+                continue;
+            }
+            let pred = map.apply(role.center());
+            let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_a;
+            let mut pick: Option<(f64, u32)> = None;
+            for (m, cm) in cands.iter().enumerate() {
+                if h.taken.contains(&Some(m as u32)) {
+                    continue;
+                }
+                let e = norm(mul2(&inv, sub(cm.center, pred)));
+                if e > tol {
+                    continue;
+                }
+                // Sizes by darkness: blur inflates a small circle's outline, not its
+                // darkness.
+                let ratio = cm.darkness / (cm.paper - ink).max(1.0) / pred_area;
+                if !(0.5..=2.0).contains(&ratio) {
+                    continue;
+                }
+                if pick.is_none_or(|(b, _)| e < b) {
+                    pick = Some((e, m as u32));
                 }
             }
+            if let Some((_, m)) = pick {
+                h.circles[role.index()] = Some(cands[m as usize]);
+                h.taken[role.index()] = Some(m);
+            }
         }
+        if h.count() >= 3 {
+            map = fit_affine_roles(h)?;
+        }
+        tol = MATCH_UNITS_REFIT;
+    }
+    Some(())
+}
 
-        // The marker's ink must stand out from its paper, and its paper points be bright
-        // (each judged against the levels of the nearest seen circle, so that a shadow
-        // across the marker does not reject it).
-        let mut rel = 0.0;
-        for c in h.circles.iter().flatten() {
-            rel += (c.paper - c.ink) / c.paper.max(1.0) / count as f64;
+/// Looks for every circle `h` lacks where `hom` puts it. One fully inside the image must be
+/// there: it is re-measured on the grey levels, or the hypothesis is refused (`None`). One
+/// cut by the image edge must be dark where it is in view.
+fn recover_missing(
+    img: &GrayView<'_>,
+    h: &mut Hypothesis,
+    hom: &[[f64; 3]; 3],
+) -> Option<EdgeView> {
+    let (ink, paper) = levels(h);
+    let mut edge = EdgeView::default();
+    for role in Role::ALL {
+        if h.circles[role.index()].is_some() {
+            continue;
         }
-        let strong = count > 2 || partly_seen > 0;
-        if rel < if strong { 0.35 } else { 0.45 } {
+        let pred = apply_h(hom, role.center());
+        let j = jacobian_h(hom, role.center());
+        let rho = role.diameter() / 2.0;
+        let cov = cov_from_jacobian(&j, rho);
+        let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
+        if !is_positive(l2) {
             return None;
         }
-        let need = if strong { 0.8 } else { 0.97 };
-        let (seen, bright) = paper_check(img, &hom, &h, &PAPER_POINTS)?;
-        if seen < 4 || (bright as f64) < need * seen as f64 {
+        let (sa, sb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
+        let margin = sa + 2.0;
+        let inside = pred[0] - margin >= 0.0
+            && pred[1] - margin >= 0.0
+            && pred[0] + margin <= img.width() as f64 - 1.0
+            && pred[1] + margin <= img.height() as f64 - 1.0;
+        if !inside {
+            edge.cut[role.index()] = true;
+            // Cut by the image edge: what part of it is in view must be dark.
+            let (mut in_view, mut dark) = (0, 0);
+            for k in 0..9 {
+                let (cs, sn) = if k == 0 {
+                    (0.0, 0.0)
+                } else {
+                    let t = (k - 1) as f64 * PI / 4.0;
+                    (0.55 * t.cos(), 0.55 * t.sin())
+                };
+                let u = [role.center()[0] + cs * rho, role.center()[1] + sn * rho];
+                let q = apply_h(hom, u);
+                if let Some(v) = img.sample(q[0], q[1]) {
+                    in_view += 1;
+                    if v < ink + 0.5 * (paper - ink) {
+                        dark += 1;
+                    }
+                }
+            }
+            if in_view > 0 {
+                if (dark as f64) < 0.75 * in_view as f64 {
+                    return None;
+                }
+                edge.partly_seen += 1;
+            }
+            continue;
+        }
+        // It must be there: dark at the predicted centre, and, measured on the grey levels
+        // in a wider window (the prediction is approximate), holding at least half the
+        // darkness of a circle of the predicted size (blur does not change that sum).
+        // Blur greys a circle's centre the more, the smaller the circle: the seen circles
+        // tell how much (each one's contrast against the darkest's), and a smaller missing
+        // circle is expected greyer in proportion to its size.
+        let depth = expected_depth(h, role);
+        if img.sample(pred[0], pred[1])? > paper - 0.5 * depth * (paper - ink) {
             return None;
         }
-        // Then the dense grid, which also sees where the paper ends.
-        let (seen, bright) = paper_check(img, &hom, &h, &self.paper_grid)?;
-        let need = if count == 2 { 0.97 } else { 0.85 };
-        if seen < 20 || (bright as f64) < need * seen as f64 {
+        let got = refine(img, pred, (sa, sb, ang), (ink, paper), RECOVER_WINDOW_SCALE)?;
+        let expected = PI * sa * sb * (paper - ink);
+        if got.darkness < 0.5 * expected {
             return None;
         }
-        // Circles hidden by the image edge: the paper must reach that edge, all the way from
-        // every seen circle towards them, and along the edge itself.
-        if cut.iter().any(|&c| c) {
-            let (seen, bright) = paper_along_border(img, &hom, &h)?;
+        let inv = inv2(&j)?;
+        if norm(mul2(&inv, sub(got.center, pred))) > MATCH_UNITS_REFIT {
+            return None;
+        }
+        h.circles[role.index()] = Some(got);
+        edge.recovered = true;
+    }
+    Some(edge)
+}
+
+/// The extra evidence two circles need, the weakest case (a dot grid seen in perspective
+/// offers many pairs): both large enough to be measured well (two small dots are common in
+/// clutter and say little), and a size ratio close to the table's.
+fn two_circle_evidence(h: &Hypothesis, large: Role, small: Role) -> Option<()> {
+    let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
+    if cs.diameter() < MIN_TWO_CIRCLE_DIAMETER_PX {
+        return None;
+    }
+    let ink = cl.ink.min(cs.ink);
+    let area = |c: &Candidate| c.darkness / (c.paper - ink).max(1.0);
+    let s = (area(&cs) / area(&cl)).sqrt() / (small.diameter() / large.diameter());
+    if (s - 1.0).abs() > 0.07 + 0.3 / cs.diameter().max(1.0) {
+        return None;
+    }
+    Some(())
+}
+
+/// Checks that the marker is not too small to have been seen, that every circle's size
+/// agrees with one scale and that its ellipse has the shape the map predicts. Returns the
+/// largest size deviation as a fraction of its tolerance.
+fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -> Option<f64> {
+    let count = h.count();
+    // A marker whose smallest circle would be under the smallest diameter considered is too
+    // small to have been seen: specks in clutter, not a marker.
+    let j = jacobian_h(hom, Role::BR.center());
+    let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    if !is_positive(det_j) || Role::BR.diameter() * det_j.sqrt() < cfg.min_diameter_px {
+        return None;
+    }
+    // Sizes come from the darkness, which blur spreads without changing its sum: the area is
+    // the darkness over the marker's ink contrast (the darkest circle's, as blur greys a
+    // small circle's centre).
+    let ink_m = h
+        .circles
+        .iter()
+        .flatten()
+        .map(|c| c.ink)
+        .fold(f64::INFINITY, f64::min);
+    let mut logs = [0.0; 4];
+    let mut diam = [0.0; 4];
+    let mut nl = 0;
+    for role in Role::ALL {
+        let Some(c) = h.circles[role.index()] else {
+            continue;
+        };
+        let j = jacobian_h(hom, role.center());
+        let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if det_j <= 0.0 {
+            return None; // mirrored or folded
+        }
+        let rho = role.diameter() / 2.0;
+        let pred_area = PI * rho * rho * det_j;
+        let area = c.darkness / (c.paper - ink_m).max(1.0);
+        if !is_positive(area) {
+            return None;
+        }
+        logs[nl] = (area / pred_area).ln();
+        // Tolerances follow the size the map predicts, not the measured one, which a wrong
+        // hypothesis may have found far too small.
+        let d = 2.0 * (pred_area / PI).sqrt();
+        diam[nl] = d;
+        nl += 1;
+        // Whitened by the map, the circle's covariance is round (strictly so for two
+        // circles, the weakest case).
+        let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
+        let m = congruence(&inv2(&j)?, c.cov);
+        let (m1, m2, _) = crate::geometry::eig_sym2(m);
+        if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / d.max(1.0) {
+            return None;
+        }
+    }
+    let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
+    let mut size_dev: f64 = 0.0;
+    for (log, d) in logs[..nl].iter().zip(&diam[..nl]) {
+        // Log-area tolerance: 0.18 for measurement and perspective, plus a pixel of diameter
+        // error (log area error 2/D per pixel, halved: errors are rarely a full pixel on
+        // every circle).
+        let allowed = 0.18 + 1.2 / d.max(1.0);
+        let dev = (log - mean_log).abs();
+        if dev > allowed {
+            return None;
+        }
+        size_dev = size_dev.max(dev / allowed);
+    }
+    Some(size_dev)
+}
+
+/// The four-corner test: the affine residual of the four centres stays small (perspective
+/// bends a square only so much).
+fn four_corner_test(h: &Hypothesis) -> Option<()> {
+    let aff = fit_affine_roles(h)?;
+    let inv = aff.inv_linear()?;
+    for role in Role::ALL {
+        let c = h.circles[role.index()]?;
+        let e = norm(mul2(&inv, sub(c.center, aff.apply(role.center()))));
+        if e > 0.6 {
+            return None;
+        }
+    }
+    Some(())
+}
+
+/// The marker's ink must stand out from its paper, its paper points must be bright (the 13
+/// fixed points, then the dense `grid`, which also sees where the paper ends), and where the
+/// image edge hides circles the paper must reach that edge. Returns the bright fraction of
+/// the grid.
+fn paper_evidence(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+    edge: &EdgeView,
+    grid: &[[f64; 2]],
+) -> Option<f64> {
+    let count = h.count();
+    let rel = h
+        .circles
+        .iter()
+        .flatten()
+        .map(|c| (c.paper - c.ink) / c.paper.max(1.0) / count as f64)
+        .sum::<f64>();
+    let strong = count > 2 || edge.partly_seen > 0;
+    if rel < if strong { 0.35 } else { 0.45 } {
+        return None;
+    }
+    let need = if strong { 0.8 } else { 0.97 };
+    let (seen, bright) = paper_check(img, hom, h, &PAPER_POINTS)?;
+    if seen < 4 || (bright as f64) < need * seen as f64 {
+        return None;
+    }
+    let (grid_seen, grid_bright) = paper_check(img, hom, h, grid)?;
+    let need = if count == 2 { 0.97 } else { 0.85 };
+    if grid_seen < 20 || (grid_bright as f64) < need * grid_seen as f64 {
+        return None;
+    }
+    // Circles hidden by the image edge: the paper must reach that edge, all the way from
+    // every seen circle towards them, and along the edge itself.
+    if edge.cut.iter().any(|&c| c) {
+        let (seen, bright) = paper_along_border(img, hom, h)?;
+        if seen > 0 && (bright as f64) < 0.9 * seen as f64 {
+            return None;
+        }
+    }
+    for to in Role::ALL.iter().filter(|r| edge.cut[r.index()]) {
+        for from in Role::ALL.iter().filter(|r| h.circles[r.index()].is_some()) {
+            let (seen, bright) = paper_on_segment(img, hom, h, *from, *to)?;
             if seen > 0 && (bright as f64) < 0.9 * seen as f64 {
                 return None;
             }
         }
-        for to in Role::ALL.iter().filter(|r| cut[r.index()]) {
-            for from in Role::ALL.iter().filter(|r| h.circles[r.index()].is_some()) {
-                let (seen, bright) = paper_on_segment(img, &hom, &h, *from, *to)?;
-                if seen > 0 && (bright as f64) < 0.9 * seen as f64 {
-                    return None;
-                }
-            }
-        }
-        let paper_frac = bright as f64 / seen as f64;
+    }
+    Some(grid_bright as f64 / grid_seen as f64)
+}
 
-        // With four circles the map is a homography, and perspective moves each ellipse's
-        // centre off the image of its circle's centre: take that offset out of the measured
-        // centres and refit (twice: the offset depends on the map a little).
-        if count == 4 {
-            for _ in 0..2 {
-                let mut dst = [[0.0; 2]; 4];
-                for role in Role::ALL {
-                    let c = h.circles[role.index()]?;
-                    let e = projected_circle_center(&hom, role.center(), role.diameter() / 2.0)?;
-                    let p = apply_h(&hom, role.center());
-                    dst[role.index()] = [c.center[0] - (e[0] - p[0]), c.center[1] - (e[1] - p[1])];
-                }
-                let src = Role::ALL.map(|r| r.center());
-                hom = fit_homography4(&src, &dst)?;
-            }
-            for role in Role::ALL {
-                if let Some(c) = h.circles[role.index()].as_mut() {
-                    let e = projected_circle_center(&hom, role.center(), role.diameter() / 2.0)?;
-                    let p = apply_h(&hom, role.center());
-                    c.center = [c.center[0] - (e[0] - p[0]), c.center[1] - (e[1] - p[1])];
-                }
-            }
+/// With four circles the map is a homography, and perspective moves each ellipse's centre
+/// off the image of its circle's centre: takes that offset out of the measured centres and
+/// refits (twice: the offset depends on the map a little). Returns the refitted map; the
+/// circles' centres become the images of the circles' centres.
+fn correct_perspective(h: &mut Hypothesis, mut hom: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let offset = |hom: &[[f64; 3]; 3], role: Role| -> Option<P2> {
+        let e = projected_circle_center(hom, role.center(), role.diameter() / 2.0)?;
+        Some(sub(e, apply_h(hom, role.center())))
+    };
+    for _ in 0..2 {
+        let mut dst = [[0.0; 2]; 4];
+        for role in Role::ALL {
+            let c = h.circles[role.index()]?;
+            dst[role.index()] = sub(c.center, offset(&hom, role)?);
         }
+        hom = fit_homography4(&Role::ALL.map(|r| r.center()), &dst)?;
+    }
+    for role in Role::ALL {
+        let o = offset(&hom, role)?;
+        if let Some(c) = h.circles[role.index()].as_mut() {
+            c.center = sub(c.center, o);
+        }
+    }
+    Some(hom)
+}
 
-        // Residual: measured centres against the final map.
-        let mut rss = 0.0;
-        for role in Role::ALL {
-            if let Some(c) = h.circles[role.index()] {
-                let p = apply_h(&hom, role.center());
-                rss += sub(c.center, p)[0].powi(2) + sub(c.center, p)[1].powi(2);
-            }
+/// The detection of a verified hypothesis.
+fn into_detection(h: &Hypothesis, hom: [[f64; 3]; 3], paper_frac: f64, size_dev: f64) -> Detection {
+    let count = h.count();
+    let mut rss = 0.0;
+    let mut circles = [None; 4];
+    for role in Role::ALL {
+        if let Some(c) = h.circles[role.index()] {
+            let d = sub(c.center, apply_h(&hom, role.center()));
+            rss += d[0] * d[0] + d[1] * d[1];
+            circles[role.index()] = Some(CircleObservation {
+                role,
+                center: c.center,
+                diameter_px: c.diameter(),
+                major_px: c.major,
+                minor_px: c.minor,
+                angle_rad: c.angle,
+            });
         }
-        let residual_px = (rss / count as f64).sqrt();
-        let confidence = (count as f64 / 4.0) * paper_frac * (1.0 - 0.5 * size_dev);
-        let mut circles = [None; 4];
-        for role in Role::ALL {
-            if let Some(c) = h.circles[role.index()] {
-                circles[role.index()] = Some(CircleObservation {
-                    role,
-                    center: c.center,
-                    diameter_px: c.diameter(),
-                    major_px: c.major,
-                    minor_px: c.minor,
-                    angle_rad: c.angle,
-                });
-            }
-        }
-        let fit = match count {
+    }
+    Detection {
+        circles,
+        center_px: apply_h(&hom, crate::marker::MARKER_CENTER),
+        homography: hom,
+        fit: match count {
             4 => Fit::FourCircles,
             3 => Fit::ThreeCircles,
             _ => Fit::TwoCircles,
-        };
-        let det = Detection {
-            circles,
-            center_px: apply_h(&hom, crate::marker::MARKER_CENTER),
-            homography: hom,
-            fit,
-            confidence,
-            residual_px,
-        };
-        let score = count as f64 + confidence;
-        Some((score, det))
+        },
+        confidence: (count as f64 / 4.0) * paper_frac * (1.0 - 0.5 * size_dev),
+        residual_px: (rss / count as f64).sqrt(),
     }
 }
 
