@@ -163,8 +163,13 @@ impl CandidateFilter {
                 let (c, s) = (angle.cos(), angle.sin());
                 let hx = 2.0 * (a * a * c * c + bb * bb * s * s).sqrt();
                 let hy = 2.0 * (a * a * s * s + bb * bb * c * c).sqrt();
-                let tol = 0.12 * 1.0 + 1.5 / a.max(1.0);
+                let tol = 0.12 + 1.5 / a.max(1.0);
                 if (bw / hx - 1.0).abs() > tol || (bh / hy - 1.0).abs() > tol {
+                    return None;
+                }
+                // Boxy shapes: any ellipse fills at most pi/4 of its bounding box, a square
+                // or a bar all of it (blobs too small to be round are let through).
+                if bb >= 4.0 && area > 0.9 * bw * bh {
                     return None;
                 }
             }
@@ -327,4 +332,99 @@ pub fn refine(
         paper,
         refined: true,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::label::Labeler;
+    use crate::testutil::{similarity, Canvas};
+    use crate::threshold::{BitImage, Thresholder};
+
+    fn candidates(c: &Canvas, cfg: &DetectorConfig) -> Vec<Candidate> {
+        let view = c.view();
+        let mut bits = BitImage::default();
+        Thresholder::default().binarize(&view, cfg, &mut bits);
+        let mut l = Labeler::default();
+        l.label(&bits);
+        let mut out = Vec::new();
+        CandidateFilter::new(cfg).select(&view, l.blobs(), None, &mut out);
+        out
+    }
+
+    /// One shape drawn dark on a white patch at (x, y) in a grey frame.
+    fn one(shape: impl Fn([f64; 2]) -> bool, ink: u8) -> Canvas {
+        let mut c = Canvas::new(120, 100, 90);
+        let id = similarity(1.0, 0.0, [0.0, 0.0]);
+        c.paint(&id, 220, |u| {
+            (20.0..100.0).contains(&u[0]) && (15.0..85.0).contains(&u[1])
+        });
+        c.paint(&id, ink, shape);
+        c
+    }
+
+    #[test]
+    fn a_disc_is_a_candidate_at_its_sub_pixel_centre() {
+        for (cx, cy, d) in [(60.3, 50.7, 20.0), (55.5, 44.25, 7.0), (61.0, 52.0, 34.0)] {
+            let c = one(
+                |u| (u[0] - cx).powi(2) + (u[1] - cy).powi(2) <= d * d / 4.0,
+                20,
+            );
+            let cands = candidates(&c, &DetectorConfig::default());
+            assert_eq!(cands.len(), 1, "disc {d}");
+            // Small ones are refined when selected; refine the others here.
+            let k = refine(
+                &c.view(),
+                cands[0].center,
+                (cands[0].major / 2.0, cands[0].minor / 2.0, cands[0].angle),
+                (cands[0].ink, cands[0].paper),
+                WINDOW_SCALE,
+            )
+            .expect("refines");
+            assert!(
+                (k.center[0] - cx).abs() < 0.05 && (k.center[1] - cy).abs() < 0.05,
+                "{d}"
+            );
+            assert!(
+                (k.diameter() / d - 1.0).abs() < 0.03,
+                "{d}: {}",
+                k.diameter()
+            );
+            // The darkness sum is the disc's area times its contrast.
+            let area = std::f64::consts::PI * d * d / 4.0;
+            assert!((k.darkness / (200.0 * area) - 1.0).abs() < 0.08, "{d}");
+        }
+    }
+
+    #[test]
+    fn squares_faint_blobs_and_thin_bars_are_not_candidates() {
+        let cfg = DetectorConfig::default();
+        let square = one(
+            |u| (50.0..70.0).contains(&u[0]) && (40.0..60.0).contains(&u[1]),
+            20,
+        );
+        assert!(candidates(&square, &cfg).is_empty(), "square");
+        let bar = one(
+            |u| (30.0..90.0).contains(&u[0]) && (48.0..52.0).contains(&u[1]),
+            20,
+        );
+        assert!(candidates(&bar, &cfg).is_empty(), "bar");
+        // Ink at 85% of the paper's brightness: too faint for printed ink.
+        let faint = one(
+            |u| (u[0] - 60.0).powi(2) + (u[1] - 50.0).powi(2) <= 100.0,
+            187,
+        );
+        assert!(candidates(&faint, &cfg).is_empty(), "faint");
+    }
+
+    #[test]
+    fn seed_mode_needs_a_facing_circle_and_default_takes_a_tilted_one() {
+        // An ellipse with axis ratio 0.6 (the circle tilted 53 degrees).
+        let tilted = one(
+            |u| ((u[0] - 60.0) / 12.0).powi(2) + ((u[1] - 50.0) / 7.2).powi(2) <= 1.0,
+            20,
+        );
+        assert_eq!(candidates(&tilted, &DetectorConfig::default()).len(), 1);
+        assert!(candidates(&tilted, &DetectorConfig::seed()).is_empty());
+    }
 }

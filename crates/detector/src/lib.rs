@@ -45,6 +45,9 @@ pub mod pinhole;
 pub mod recognize;
 pub mod threshold;
 
+#[cfg(test)]
+mod testutil;
+
 pub use config::{DetectorConfig, ShapeMode, ThresholdMode};
 pub use detection::{CircleObservation, Detection, Fit};
 pub use error::{ConfigError, ImageError};

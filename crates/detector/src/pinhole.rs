@@ -113,3 +113,84 @@ pub fn range_bearing(det: &Detection, k: &Intrinsics, marker_size_m: f64) -> Ran
         tilt_deg,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::detection::{CircleObservation, Fit};
+    use crate::marker::Role;
+
+    /// A marker facing the camera at depth `z` with its centre at pixel (`u`, `v`).
+    fn facing(z: f64, u: f64, v: f64, k: &Intrinsics) -> Detection {
+        let unit_px = k.fx * 0.012 / z;
+        let mut circles = [None; 4];
+        for r in Role::ALL {
+            let d = r.diameter() * unit_px;
+            circles[r.index()] = Some(CircleObservation {
+                role: r,
+                center: [
+                    u + (r.center()[0] - 4.0) * unit_px,
+                    v + (r.center()[1] - 4.0) * unit_px,
+                ],
+                diameter_px: d,
+                major_px: d,
+                minor_px: d,
+                angle_rad: 0.0,
+            });
+        }
+        Detection {
+            circles,
+            center_px: [u, v],
+            homography: [
+                [unit_px, 0.0, u - 4.0 * unit_px],
+                [0.0, unit_px, v - 4.0 * unit_px],
+                [0.0, 0.0, 1.0],
+            ],
+            fit: Fit::FourCircles,
+            confidence: 1.0,
+            residual_px: 0.0,
+        }
+    }
+
+    #[test]
+    fn distance_and_bearing_of_a_facing_marker() {
+        let k = Intrinsics {
+            fx: 604.0,
+            fy: 604.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let rb = range_bearing(&facing(1.5, 320.0, 240.0, &k), &k, 0.096);
+        assert!((rb.distance_m - 1.5).abs() < 1e-9 && rb.bearing_deg.abs() < 1e-9);
+        assert_eq!(rb.tilt_deg, Some(0.0));
+        // 10 degrees to the right and 5 up, at depth 2 m.
+        let (u, v) = (
+            320.0 + 604.0 * 10f64.to_radians().tan(),
+            240.0 - 604.0 * 0.1,
+        );
+        let rb = range_bearing(&facing(2.0, u, v, &k), &k, 0.096);
+        assert!((rb.bearing_deg - 10.0).abs() < 1e-9);
+        assert!(rb.elevation_deg > 5.0 && rb.elevation_deg < 6.0);
+        let x = 2.0 * 10f64.to_radians().tan();
+        let expected = (2.0f64.powi(2) + x * x + 0.2f64.powi(2)).sqrt();
+        assert!((rb.distance_m - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_intrinsics_name_their_key() {
+        let k = Intrinsics {
+            fx: 0.0,
+            fy: 604.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        assert_eq!(k.validate().unwrap_err().key, "fx");
+        let k = Intrinsics {
+            fx: 600.0,
+            fy: 604.0,
+            cx: f64::NAN,
+            cy: 240.0,
+        };
+        assert_eq!(k.validate().unwrap_err().key, "cx");
+    }
+}
