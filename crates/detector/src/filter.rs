@@ -168,8 +168,8 @@ impl CandidateFilter {
                     return None;
                 }
                 // Boxy shapes: any ellipse fills at most pi/4 of its bounding box, a square
-                // or a bar all of it (blobs too small to be round are let through).
-                if bb >= 4.0 && area > 0.9 * bw * bh {
+                // or a bar all of it (smaller blobs are let through: the opening squares them).
+                if bb >= 8.0 && area > 0.9 * bw * bh {
                     return None;
                 }
             }
