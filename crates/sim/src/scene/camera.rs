@@ -121,15 +121,7 @@ impl Camera {
                 ));
             }
         }
-        for (key, v) in [("camera.cx", self.cx), ("camera.cy", self.cy)] {
-            if !v.is_finite() {
-                return Err(super::SceneError::new(
-                    key,
-                    format!("must be finite, got {v}"),
-                ));
-            }
-        }
-        Ok(())
+        super::SceneError::require_finite(&[("camera.cx", self.cx), ("camera.cy", self.cy)])
     }
 }
 

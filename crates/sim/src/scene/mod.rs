@@ -69,6 +69,14 @@ impl SceneError {
         }
     }
 
+    /// The first of `fields` (key, value) that is not a finite number, as an error.
+    pub(crate) fn require_finite(fields: &[(&str, f64)]) -> Result<(), SceneError> {
+        match fields.iter().find(|(_, v)| !v.is_finite()) {
+            Some((key, v)) => Err(SceneError::new(*key, format!("must be finite, got {v}"))),
+            None => Ok(()),
+        }
+    }
+
     fn within(mut self, prefix: &str) -> Self {
         self.key = format!("{prefix}.{}", self.key);
         self

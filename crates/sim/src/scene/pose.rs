@@ -159,21 +159,13 @@ impl MarkerPose {
                 format!("must be positive, got {}", self.distance_m),
             ));
         }
-        for (key, v) in [
+        super::SceneError::require_finite(&[
             ("pose.bearing_deg", self.bearing_deg),
             ("pose.elevation_deg", self.elevation_deg),
             ("pose.yaw_deg", self.yaw_deg),
             ("pose.pitch_deg", self.pitch_deg),
             ("pose.roll_deg", self.roll_deg),
-        ] {
-            if !v.is_finite() {
-                return Err(super::SceneError::new(
-                    key,
-                    format!("must be finite, got {v}"),
-                ));
-            }
-        }
-        Ok(())
+        ])
     }
 }
 
