@@ -6,7 +6,7 @@
 //! The marker table is never copied here: [`Target::marker`] reads
 //! [`follower_detector::marker::CIRCLES`].
 
-use follower_detector::marker::{Role, CIRCLES, MARKER_CENTER, MARKER_SIDE_UNITS};
+use follower_detector::marker::{Role, CIRCLES, MARKER_SIDE_UNITS};
 
 /// A filled black disc on a target, in target units.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,22 +71,17 @@ impl Target {
     /// The genuine marker: 8 x 8 units, discs from [`follower_detector::marker::CIRCLES`],
     /// anchor at its centre (4, 4), no margin.
     pub fn marker() -> Self {
-        Self {
-            kind: TargetKind::Marker,
-            size: [MARKER_SIDE_UNITS, MARKER_SIDE_UNITS],
-            margin: [0.0; 4],
-            anchor: MARKER_CENTER,
-            discs: CIRCLES
-                .iter()
-                .map(|c| Disc {
-                    center: c.center,
-                    diameter: c.diameter,
-                    role: Some(c.role),
-                })
-                .collect(),
-            paper: DEFAULT_PAPER,
-            ink: DEFAULT_INK,
-        }
+        let discs = CIRCLES
+            .iter()
+            .map(|c| Disc {
+                center: c.center,
+                diameter: c.diameter,
+                role: Some(c.role),
+            })
+            .collect();
+        let mut t = Self::custom([MARKER_SIDE_UNITS, MARKER_SIDE_UNITS], discs);
+        t.kind = TargetKind::Marker;
+        t
     }
 
     /// The marker mirrored left to right (x -> 8 - x): the 3-unit disc is top-right, the
@@ -137,16 +132,9 @@ impl Target {
                 });
             }
         }
-        let size = [cols as f64 * pitch, rows as f64 * pitch];
-        Self {
-            kind: TargetKind::DotGrid { rows, cols },
-            size,
-            margin: [0.0; 4],
-            anchor: [size[0] / 2.0, size[1] / 2.0],
-            discs,
-            paper: DEFAULT_PAPER,
-            ink: DEFAULT_INK,
-        }
+        let mut t = Self::custom([cols as f64 * pitch, rows as f64 * pitch], discs);
+        t.kind = TargetKind::DotGrid { rows, cols };
+        t
     }
 
     /// Up to `count` non-overlapping discs of 1 to 3 units, placed at random (from `seed`) on
