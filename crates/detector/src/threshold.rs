@@ -6,8 +6,10 @@
 //!   every second pixel of every second row (the histogram's shape, and so Otsu's threshold,
 //!   hardly changes, at a quarter of the cost).
 //! * **Adaptive** (default): the frame is cut into square tiles; each tile's threshold is the
-//!   midpoint of the darkest and brightest pixel in its 3x3-tile neighbourhood, when that
-//!   neighbourhood has at least `min_contrast` grey levels of contrast (as AprilTag does).
+//!   midpoint of the darkest and brightest pixel in its 3x3-tile neighbourhood (as AprilTag
+//!   does), when that neighbourhood has at least `min_contrast` grey levels of contrast and
+//!   at least a quarter of the 5x5-tile brightest level (so sensor noise inside a large dark
+//!   area is not thresholded).
 //!   Flat tiles (the inside of a large circle, a blank wall, faint texture) inherit the
 //!   threshold of their nearest textured neighbours and are then wholly dark or wholly
 //!   bright, so a large circle stays solid, a blank wall stays bright, and faint texture
@@ -248,9 +250,6 @@ unsafe fn pack64_neon(p: *const u8, t: *const u8) -> u64 {
 /// Binarises frames; holds the per-tile buffers between frames.
 #[derive(Clone, Debug, Default)]
 pub struct Thresholder {
-    tiles_x: usize,
-    tiles_y: usize,
-    tile: usize,
     /// Per-tile minimum and maximum.
     tmin: Vec<u8>,
     tmax: Vec<u8>,
@@ -346,9 +345,6 @@ impl Thresholder {
         let (w, h) = (img.width(), img.height());
         let ts = cfg.tile_size;
         let (tx, ty) = (w.div_ceil(ts), h.div_ceil(ts));
-        self.tiles_x = tx;
-        self.tiles_y = ty;
-        self.tile = ts;
         for v in [&mut self.tmin, &mut self.tmax, &mut self.thr] {
             v.clear();
             v.resize(tx * ty, 0);
@@ -438,7 +434,7 @@ impl Thresholder {
         // 3. Flat tiles inherit from measured neighbours: a forward sweep (from the left and
         //    above), then a backward one (from the right and below).
         self.measured.clone_from(&self.valid);
-        self.fill_flat_tiles();
+        fill_flat_tiles(&mut self.thr, &mut self.valid, tx, ty);
         // A flat tile holds no edge: it is wholly dark (the inside of a large circle) or
         // wholly bright, by where its level lies against the inherited threshold. Texture
         // too faint to threshold so stays out of the labelling instead of splitting into
@@ -466,50 +462,44 @@ impl Thresholder {
         }
         sum.checked_div(n).unwrap_or(0) as u8
     }
+}
 
-    fn fill_flat_tiles(&mut self) {
-        let (tx, ty) = (self.tiles_x, self.tiles_y);
-        for tyi in 0..ty {
-            for txi in 0..tx {
-                let i = tyi * tx + txi;
-                if self.valid[i] {
-                    continue;
-                }
-                let (mut s, mut c) = (0u16, 0u16);
-                if txi > 0 && self.valid[i - 1] {
-                    s += u16::from(self.thr[i - 1]);
-                    c += 1;
-                }
-                if tyi > 0 && self.valid[i - tx] {
-                    s += u16::from(self.thr[i - tx]);
-                    c += 1;
-                }
-                if let Some(t) = s.checked_div(c) {
-                    self.thr[i] = t as u8;
-                    self.valid[i] = true;
-                }
+/// Gives each tile without a threshold of its own (`valid` false) the mean threshold of its
+/// known neighbours: a forward sweep from the left and above, then a backward sweep from the
+/// right and below, so a flat region takes the threshold of the textured tiles around it.
+fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
+    let mut inherit = |i: usize, neighbours: [Option<usize>; 2]| {
+        if valid[i] {
+            return;
+        }
+        let (mut s, mut c) = (0u16, 0u16);
+        for n in neighbours.into_iter().flatten() {
+            if valid[n] {
+                s += u16::from(thr[n]);
+                c += 1;
             }
         }
-        for tyi in (0..ty).rev() {
-            for txi in (0..tx).rev() {
-                let i = tyi * tx + txi;
-                if self.valid[i] {
-                    continue;
-                }
-                let (mut s, mut c) = (0u16, 0u16);
-                if txi + 1 < tx && self.valid[i + 1] {
-                    s += u16::from(self.thr[i + 1]);
-                    c += 1;
-                }
-                if tyi + 1 < ty && self.valid[i + tx] {
-                    s += u16::from(self.thr[i + tx]);
-                    c += 1;
-                }
-                if let Some(t) = s.checked_div(c) {
-                    self.thr[i] = t as u8;
-                    self.valid[i] = true;
-                }
-            }
+        if let Some(t) = s.checked_div(c) {
+            thr[i] = t as u8;
+            valid[i] = true;
+        }
+    };
+    for tyi in 0..ty {
+        for txi in 0..tx {
+            let i = tyi * tx + txi;
+            inherit(i, [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)]);
+        }
+    }
+    for tyi in (0..ty).rev() {
+        for txi in (0..tx).rev() {
+            let i = tyi * tx + txi;
+            inherit(
+                i,
+                [
+                    (txi + 1 < tx).then(|| i + 1),
+                    (tyi + 1 < ty).then(|| i + tx),
+                ],
+            );
         }
     }
 }
