@@ -38,7 +38,7 @@ pub fn eig_sym2(m: Sym2) -> (f64, f64, f64) {
 
 /// `m^p` for a symmetric positive-definite 2x2 matrix `m` and a real power `p` (as a full
 /// 2x2 matrix, row-major). `None` if `m` is not positive definite.
-pub fn sym2_pow(m: Sym2, p: f64) -> Option<[[f64; 2]; 2]> {
+pub fn sym2_pow(m: Sym2, p: f64) -> Option<M2> {
     let (l1, l2, t) = eig_sym2(m);
     if !(l2 > 0.0 && l1.is_finite()) {
         return None;
@@ -51,9 +51,39 @@ pub fn sym2_pow(m: Sym2, p: f64) -> Option<[[f64; 2]; 2]> {
     ])
 }
 
+/// The inverse of a 2x2 matrix, or `None` if it is singular.
+pub fn inv2(m: &M2) -> Option<M2> {
+    let d = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    if d.abs() < 1e-12 || !d.is_finite() {
+        return None;
+    }
+    Some([[m[1][1] / d, -m[0][1] / d], [-m[1][0] / d, m[0][0] / d]])
+}
+
+/// `m * s * m^T` for a symmetric `s`: the covariance `s` carried through the linear map `m`.
+///
+/// ```
+/// use follower_detector::geometry::congruence;
+/// // A disc's covariance (r^2/4 on the diagonal) stretched 2x along x.
+/// assert_eq!(congruence(&[[2.0, 0.0], [0.0, 1.0]], [1.0, 1.0, 0.0]), [4.0, 1.0, 0.0]);
+/// ```
+pub fn congruence(m: &M2, s: Sym2) -> Sym2 {
+    let [a, d, b] = s;
+    // m * S
+    let ms = [
+        [m[0][0] * a + m[0][1] * b, m[0][0] * b + m[0][1] * d],
+        [m[1][0] * a + m[1][1] * b, m[1][0] * b + m[1][1] * d],
+    ];
+    [
+        ms[0][0] * m[0][0] + ms[0][1] * m[0][1],
+        ms[1][0] * m[1][0] + ms[1][1] * m[1][1],
+        ms[0][0] * m[1][0] + ms[0][1] * m[1][1],
+    ]
+}
+
 /// `m * v` for a row-major 2x2 matrix.
 #[inline]
-pub fn mul2(m: &[[f64; 2]; 2], v: P2) -> P2 {
+pub fn mul2(m: &M2, v: P2) -> P2 {
     [
         m[0][0] * v[0] + m[0][1] * v[1],
         m[1][0] * v[0] + m[1][1] * v[1],
@@ -76,7 +106,7 @@ pub fn sub(a: P2, b: P2) -> P2 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Affine {
     /// Linear part, row-major.
-    pub a: [[f64; 2]; 2],
+    pub a: M2,
     /// Translation.
     pub t: P2,
 }
@@ -95,15 +125,8 @@ impl Affine {
     }
 
     /// The inverse linear part, or `None` if singular.
-    pub fn inv_linear(&self) -> Option<[[f64; 2]; 2]> {
-        let d = self.det();
-        if d.abs() < 1e-12 || !d.is_finite() {
-            return None;
-        }
-        Some([
-            [self.a[1][1] / d, -self.a[0][1] / d],
-            [-self.a[1][0] / d, self.a[0][0] / d],
-        ])
+    pub fn inv_linear(&self) -> Option<M2> {
+        inv2(&self.a)
     }
 
     /// As a 3x3 homography.
@@ -230,7 +253,7 @@ pub fn projected_circle_center(h: &[[f64; 3]; 3], center: P2, radius: f64) -> Op
 }
 
 /// Jacobian of a homography at `p` (row-major 2x2): the local affine map around `p`.
-pub fn jacobian_h(h: &[[f64; 3]; 3], p: P2) -> [[f64; 2]; 2] {
+pub fn jacobian_h(h: &[[f64; 3]; 3], p: P2) -> M2 {
     let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];
     let x = apply_h(h, p);
     let mut j = [[0.0; 2]; 2];

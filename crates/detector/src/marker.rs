@@ -133,6 +133,20 @@ pub const PAPER_POINTS: [[f64; 2]; 13] = [
     [4.0, 7.7],
 ];
 
+/// Whether `p` (marker units) lies more than `clearance` units outside every circle.
+///
+/// ```
+/// use follower_detector::marker::clear_of_circles;
+/// assert!(clear_of_circles([4.0, 4.0], 0.45));
+/// assert!(!clear_of_circles([2.0, 3.6], 0.45)); // 0.1 units below TL's edge
+/// ```
+pub fn clear_of_circles(p: [f64; 2], clearance: f64) -> bool {
+    CIRCLES.iter().all(|c| {
+        let d = ((p[0] - c.center[0]).powi(2) + (p[1] - c.center[1]).powi(2)).sqrt();
+        d - c.diameter / 2.0 >= clearance
+    })
+}
+
 /// Calls `f` with every point of a grid of `step` units over the white square whose distance
 /// to every circle's edge and to the square's border is at least `clearance` units: the
 /// paper that a real marker shows between its circles.
@@ -148,11 +162,7 @@ pub fn for_each_paper_point(step: f64, clearance: f64, mut f: impl FnMut([f64; 2
     for iy in 0..=steps {
         for ix in 0..=steps {
             let p = [0.2 + ix as f64 * step, 0.2 + iy as f64 * step];
-            let clear = CIRCLES.iter().all(|c| {
-                let d = ((p[0] - c.center[0]).powi(2) + (p[1] - c.center[1]).powi(2)).sqrt();
-                d - c.diameter / 2.0 >= clearance
-            });
-            if clear {
+            if clear_of_circles(p, clearance) {
                 f(p);
             }
         }

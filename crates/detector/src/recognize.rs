@@ -21,10 +21,10 @@
 use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
-    apply_h, fit_affine, fit_homography4, is_positive, jacobian_h, mul2, norm,
+    apply_h, congruence, fit_affine, fit_homography4, inv2, is_positive, jacobian_h, mul2, norm,
     projected_circle_center, sub, sym2_pow, Affine, M2, P2,
 };
-use crate::marker::{for_each_paper_point, Role, PAIRS, PAPER_POINTS};
+use crate::marker::{clear_of_circles, for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
 use std::f64::consts::PI;
 
@@ -37,6 +37,8 @@ const MATCH_UNITS_REFIT: f64 = 0.6;
 const RECOVER_WINDOW_SCALE: f64 = 1.5;
 /// Where between a circle's ink and its paper a paper point must lie to count as bright.
 const PAPER_LEVEL: f64 = 0.6;
+/// Least distance, in marker units, between a paper sample and any circle's edge.
+const PAPER_CLEARANCE: f64 = 0.45;
 /// Smallest diameter, pixels, of either circle of a two-circle detection.
 const MIN_TWO_CIRCLE_DIAMETER_PX: f64 = 8.0;
 /// Relative tolerance on the whitened pair distance.
@@ -69,6 +71,36 @@ impl Hypothesis {
     fn count(&self) -> usize {
         self.circles.iter().flatten().count()
     }
+
+    /// The circles measured, with their roles.
+    fn seen(&self) -> impl Iterator<Item = (Role, Candidate)> + '_ {
+        Role::ALL
+            .into_iter()
+            .filter_map(|r| self.circles[r.index()].map(|c| (r, c)))
+    }
+
+    /// The measured circle nearest to `p` (marker units).
+    fn nearest(&self, p: P2) -> Option<Candidate> {
+        self.seen()
+            .min_by(|a, b| norm(sub(p, a.0.center())).total_cmp(&norm(sub(p, b.0.center()))))
+            .map(|(_, c)| c)
+    }
+
+    /// Marker centres and measured image centres of the seen circles, in role order.
+    fn correspondences(&self) -> ([P2; 4], [P2; 4], usize) {
+        let (mut src, mut dst, mut n) = ([[0.0; 2]; 4], [[0.0; 2]; 4], 0);
+        for (role, c) in self.seen() {
+            src[n] = role.center();
+            dst[n] = c.center;
+            n += 1;
+        }
+        (src, dst, n)
+    }
+}
+
+/// The grey level above which a paper point counts as bright, by circle `c`'s levels.
+fn bright_level(c: &Candidate) -> f64 {
+    c.ink + PAPER_LEVEL * (c.paper - c.ink)
 }
 
 impl Recognizer {
@@ -85,7 +117,7 @@ impl Recognizer {
         }
         if self.paper_grid.is_empty() {
             let grid = &mut self.paper_grid;
-            for_each_paper_point(0.4, 0.45, |p| grid.push(p));
+            for_each_paper_point(0.4, PAPER_CLEARANCE, |p| grid.push(p));
         }
         self.order.clear();
         self.order.extend(0..n as u32);
@@ -323,7 +355,8 @@ fn recover_missing(
         let pred = apply_h(hom, role.center());
         let j = jacobian_h(hom, role.center());
         let rho = role.diameter() / 2.0;
-        let cov = cov_from_jacobian(&j, rho);
+        // The disc's covariance (rho^2 / 4 on the diagonal) through the local map.
+        let cov = congruence(&j, [rho * rho / 4.0, rho * rho / 4.0, 0.0]);
         let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
         if !is_positive(l2) {
             return None;
@@ -607,8 +640,8 @@ fn pair_affine(
     cj: &Candidate,
     large: Role,
     small: Role,
-    wi: &[[f64; 2]; 2],
-    si: &[[f64; 2]; 2],
+    wi: &M2,
+    si: &M2,
 ) -> Affine {
     let rho = large.diameter() / 2.0;
     let du = sub(small.center(), large.center());
@@ -632,10 +665,6 @@ fn pair_affine(
     }
 }
 
-fn inv2(m: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
-    Affine { a: *m, t: [0.0; 2] }.inv_linear()
-}
-
 /// Counts the paper points (marker units) that fall in the image and those that are bright.
 /// `None` if the hypothesis has no circle.
 fn paper_check(
@@ -649,9 +678,7 @@ fn paper_check(
     // the paper round some circles only), the darkest circle's levels judge every point: a
     // point on the shadowed side must not be judged by a lit circle.
     let circles = || h.circles.iter().flatten();
-    let lowest = circles()
-        .map(|c| c.ink + PAPER_LEVEL * (c.paper - c.ink))
-        .fold(f64::INFINITY, f64::min);
+    let lowest = circles().map(bright_level).fold(f64::INFINITY, f64::min);
     let (pmin, pmax) = circles().fold((f64::INFINITY, 0.0f64), |(a, b), c| {
         (a.min(c.paper), b.max(c.paper))
     });
@@ -668,11 +695,7 @@ fn paper_check(
         let level = if shadowed {
             lowest
         } else {
-            let (_, c) = Role::ALL
-                .iter()
-                .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(p, r.center())), c)))
-                .min_by(|a, b| a.0.total_cmp(&b.0))?;
-            c.ink + PAPER_LEVEL * (c.paper - c.ink)
+            bright_level(&h.nearest(p)?)
         };
         seen += 1;
         if v > level {
@@ -698,10 +721,7 @@ fn paper_on_segment(
     for k in 0..=STEPS {
         let t = k as f64 / STEPS as f64;
         let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-        let clear = Role::ALL
-            .iter()
-            .all(|r| norm(sub(p, r.center())) > r.diameter() / 2.0 + 0.45);
-        if !clear {
+        if !clear_of_circles(p, PAPER_CLEARANCE) {
             continue;
         }
         let q = apply_h(hom, p);
@@ -709,7 +729,7 @@ fn paper_on_segment(
             break; // past the image edge
         };
         seen += 1;
-        if v > c.ink + PAPER_LEVEL * (c.paper - c.ink) {
+        if v > bright_level(&c) {
             bright += 1;
         }
     }
@@ -731,19 +751,12 @@ fn paper_along_border(
         if !(u[0] >= 0.2 && u[0] <= 7.8 && u[1] >= 0.2 && u[1] <= 7.8) {
             return Some(());
         }
-        if !Role::ALL
-            .iter()
-            .all(|r| norm(sub(u, r.center())) > r.diameter() / 2.0 + 0.45)
-        {
+        if !clear_of_circles(u, PAPER_CLEARANCE) {
             return Some(());
         }
         let v = img.sample(x, y)?;
-        let (_, c) = Role::ALL
-            .iter()
-            .filter_map(|r| h.circles[r.index()].map(|c| (norm(sub(u, r.center())), c)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))?;
         seen += 1;
-        if v > c.ink + PAPER_LEVEL * (c.paper - c.ink) {
+        if v > bright_level(&h.nearest(u)?) {
             bright += 1;
         }
         Some(())
@@ -763,44 +776,15 @@ fn paper_along_border(
     Some((seen, bright))
 }
 
-/// `m * s * m^T` for a symmetric `s` (xx, yy, xy).
-fn congruence(m: &[[f64; 2]; 2], s: [f64; 3]) -> [f64; 3] {
-    let [a, d, b] = s;
-    // m * S
-    let ms = [
-        [m[0][0] * a + m[0][1] * b, m[0][0] * b + m[0][1] * d],
-        [m[1][0] * a + m[1][1] * b, m[1][0] * b + m[1][1] * d],
-    ];
-    [
-        ms[0][0] * m[0][0] + ms[0][1] * m[0][1],
-        ms[1][0] * m[1][0] + ms[1][1] * m[1][1],
-        ms[0][0] * m[1][0] + ms[0][1] * m[1][1],
-    ]
-}
-
-/// Covariance of the image of a disc of radius `rho` (units) under the linear map `j`.
-fn cov_from_jacobian(j: &[[f64; 2]; 2], rho: f64) -> [f64; 3] {
-    let k = rho * rho / 4.0;
-    [
-        k * (j[0][0] * j[0][0] + j[0][1] * j[0][1]),
-        k * (j[1][0] * j[1][0] + j[1][1] * j[1][1]),
-        k * (j[0][0] * j[1][0] + j[0][1] * j[1][1]),
-    ]
-}
-
 /// How dark, at the least, as a fraction of the full ink contrast, the centre of the missing
 /// circle `role` is expected to be: the smallest seen circle's fraction, scaled by the size
 /// ratio when the missing circle is smaller (a circle's centre greys as blur grows past its
 /// size).
 fn expected_depth(h: &Hypothesis, role: Role) -> f64 {
-    let circles = || {
-        Role::ALL
-            .iter()
-            .filter_map(|r| h.circles[r.index()].map(|c| (*r, c)))
-    };
-    let ink = circles().map(|(_, c)| c.ink).fold(f64::INFINITY, f64::min);
-    let Some((small_role, small)) =
-        circles().min_by(|a, b| a.0.diameter().total_cmp(&b.0.diameter()))
+    let ink = h.seen().map(|(_, c)| c.ink).fold(f64::INFINITY, f64::min);
+    let Some((small_role, small)) = h
+        .seen()
+        .min_by(|a, b| a.0.diameter().total_cmp(&b.0.diameter()))
     else {
         return 1.0;
     };
@@ -829,31 +813,15 @@ fn levels(h: &Hypothesis) -> (f64, f64) {
 
 /// Least-squares affine map from the roles' marker centres to the circles' image centres.
 fn fit_affine_roles(h: &Hypothesis) -> Option<Affine> {
-    let mut src = [[0.0; 2]; 4];
-    let mut dst = [[0.0; 2]; 4];
-    let mut n = 0;
-    for role in Role::ALL {
-        if let Some(c) = h.circles[role.index()] {
-            src[n] = role.center();
-            dst[n] = c.center;
-            n += 1;
-        }
-    }
+    let (src, dst, n) = h.correspondences();
     fit_affine(&src[..n], &dst[..n])
 }
 
 /// The homography of four circles, or the affine map as a homography.
 fn final_map(h: &Hypothesis, aff: &Affine) -> Option<[[f64; 3]; 3]> {
-    if h.count() == 4 {
-        let mut src = [[0.0; 2]; 4];
-        let mut dst = [[0.0; 2]; 4];
-        for role in Role::ALL {
-            src[role.index()] = role.center();
-            dst[role.index()] = h.circles[role.index()]?.center;
-        }
-        fit_homography4(&src, &dst)
-    } else {
-        Some(aff.to_homography())
+    match h.correspondences() {
+        (src, dst, 4) => fit_homography4(&src, &dst),
+        _ => Some(aff.to_homography()),
     }
 }
 
