@@ -137,18 +137,19 @@ fn from_sizes(det: &Detection, k: &Intrinsics, marker_size_m: f64) -> RangeBeari
     let unit_m = marker_size_m / MARKER_SIDE_UNITS;
     let [u, v] = det.center_px;
     let (xn, yn) = ((u - k.cx) / k.fx, (v - k.cy) / k.fy);
-    // Depth from each seen circle's major axis (unshortened by tilt), weighted by size.
-    let (mut wsum, mut zsum) = (0.0, 0.0);
+    // Depth from the seen circles' major axes (unshortened by tilt): each circle gives
+    // z = f d / major; weighting them by their size, that is f (sum d) / (sum major).
     let f = (k.fx * k.fy).sqrt();
-    for c in det.seen() {
-        let d_m = c.role.diameter() * unit_m;
-        if c.major_px > 0.0 {
-            let w = c.major_px;
-            zsum += w * f * d_m / c.major_px;
-            wsum += w;
-        }
+    let (mut d_sum, mut major_sum) = (0.0, 0.0);
+    for c in det.seen().filter(|c| c.major_px > 0.0) {
+        d_sum += c.role.diameter() * unit_m;
+        major_sum += c.major_px;
     }
-    let z = if wsum > 0.0 { zsum / wsum } else { f64::NAN };
+    let z = if major_sum > 0.0 {
+        f * d_sum / major_sum
+    } else {
+        f64::NAN
+    };
     let distance_m = z * (1.0 + xn * xn + yn * yn).sqrt();
     let bearing_deg = xn.atan().to_degrees();
     let elevation_deg = (-yn).atan2((1.0 + xn * xn).sqrt()).to_degrees();
