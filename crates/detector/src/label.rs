@@ -122,17 +122,9 @@ pub struct Labeler {
     parent: Vec<u32>,
     blob_of: Vec<u32>,
     blobs: Vec<Blob>,
-    /// Components larger than this many pixels are dropped (0 = keep all).
-    max_area: u64,
 }
 
 impl Labeler {
-    /// Drops components of more than `max_area` pixels from the output (0 keeps all). They
-    /// are still labelled, so they cannot be split into smaller false components.
-    pub fn set_max_area(&mut self, max_area: u64) {
-        self.max_area = max_area;
-    }
-
     /// Number of runs in the last image.
     pub fn run_count(&self) -> usize {
         self.runs.len()
@@ -177,10 +169,6 @@ impl Labeler {
                 self.blobs.push(Blob::default());
             }
             self.blobs[slot as usize].add_run(run);
-        }
-        if self.max_area > 0 {
-            let max = self.max_area;
-            self.blobs.retain(|b| b.area <= max);
         }
     }
 }

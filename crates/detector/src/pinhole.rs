@@ -25,17 +25,6 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
-    /// Intrinsics for a `width` x `height` image with focal length `f`, principal point at the
-    /// image centre (OpenCV convention: pixel centres at integers).
-    pub fn centered(f: f64, width: usize, height: usize) -> Self {
-        Self {
-            fx: f,
-            fy: f,
-            cx: (width as f64 - 1.0) / 2.0,
-            cy: (height as f64 - 1.0) / 2.0,
-        }
-    }
-
     /// Checks that the focal lengths are positive and every value finite.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for (key, v) in [
