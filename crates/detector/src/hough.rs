@@ -1,26 +1,42 @@
-//! The Hough backend: circle candidates from the gradient Hough transform on the grey levels,
+//! The Hough backend: circle candidates from a gradient Hough transform on the grey levels,
 //! the thesis' alternative to connected components (its reference [40] approach: a 2-D
-//! accumulator of centres first, then a radius histogram per centre).
+//! accumulator of centres first, then a radius histogram per centre peak), made tolerant of
+//! the ellipses that tilted circles image to, and fast.
+//!
+//! It runs on an image pyramid (the frame, then 2x2 box averages of it): level `l` looks for
+//! circles whose half-chords are [`LEVEL_RMIN`]..=[`LEVEL_RMAX`] level pixels, i.e. about
+//! `2^l` times that in the frame (level 0 from the configured least diameter). Coarse levels
+//! halve the blur and the cost of large circles, and every search stays short. Per level:
 //!
 //! 1. **Gradients.** 3x3 Sobel gradients in integers; an edge point is a pixel whose L1
-//!    gradient magnitude reaches [`edge_threshold`] and is a local maximum across the edge
-//!    (non-maximum suppression in four directions), so each edge votes once.
-//! 2. **Centre votes.** The marker's circles are dark on bright paper, so the gradient at
-//!    their rim points away from the centre: every edge point votes, in 16.16 fixed point,
-//!    for each pixel on its ray *against* the gradient at distances from the smallest to the
-//!    largest radius considered.
-//! 3. **Centre peaks.** Local maxima of the accumulator whose 3x3 sum reaches
-//!    [`MIN_CENTER_VOTES`]; at most [`MAX_PEAKS`] strongest are kept.
-//! 4. **Radius histograms.** A second voting pass, with each peak's 3x3 cells marked, counts
-//!    for each peak how many rays cross it at each distance: the radius whose support (three
-//!    neighbouring bins) is largest against the circumference wins, if it reaches
-//!    [`MIN_SUPPORT`] of `2 pi r`.
+//!    gradient magnitude reaches [`edge_threshold`], is a local maximum across the edge
+//!    (non-maximum suppression in four directions) and has the contrast of printed ink
+//!    across it ([`EDGE_RELATIVE_CONTRAST`]).
+//! 2. **Centre votes along the gradient.** The marker's circles are dark on bright paper, so
+//!    the gradient at their rim points away from the centre. Each edge point looks along its
+//!    ray *against* the gradient, within a cone of [`CONE_DEG`], for the edge point on the
+//!    far side of the dark disc whose gradient is most nearly opposite its own, and votes
+//!    for the midpoint of the two if that midpoint is dark. A disc or an ellipse is centrally
+//!    symmetric, and the points of an ellipse with opposite gradients are symmetric about its
+//!    centre: so every rim point of a circle, of a tilted circle's ellipse and of a
+//!    symmetrically blurred one votes for the same cell, where plain ray voting would smear
+//!    an ellipse's votes along its major axis. The search reads edges bucketed by gradient
+//!    direction and by cell, with integer (Q14) arithmetic.
+//! 3. **Centre peaks.** Local maxima of the level's accumulator whose 3x3 sum reaches
+//!    [`MIN_CENTER_VOTES`] and [`MIN_PEAK_SCORE`] per pixel of circumference; at most
+//!    [`MAX_PEAKS`] strongest are kept.
+//! 4. **Radius histograms.** The votes (kept in a list, no second search) that fell in each
+//!    peak's 3x3 cells are counted by chord length; the band of chord lengths from `2b` to
+//!    `2a` of an ellipse (axis ratio at least one half; three bins for a circle) with the most
+//!    support against its circumference wins, if it holds [`MIN_SUPPORT`] of it. The centre
+//!    is the mean midpoint of the peak's votes.
 //!
 //! The thresholds are relaxed for recall: every survivor then passes the same grey-level
 //! tests as a connected component ([`CandidateFilter::levels`]) and is refined to a sub-pixel
-//! centre by the same re-measurement ([`filter::refine`](crate::filter::refine)), twice (the
-//! second window centred on the first result), and recognition treats it like any candidate.
-//! All buffers live in [`HoughFinder`] and are reused: no allocation per frame once warm.
+//! centre by the same re-measurement ([`filter::refine`](crate::filter::refine)) on the frame
+//! itself, twice (the second window shaped and centred by the first result), and recognition
+//! treats it like any candidate. All buffers live in [`HoughFinder`] and are reused: no
+//! allocation per frame once warm.
 
 use std::f64::consts::PI;
 
@@ -28,64 +44,115 @@ use crate::filter::{refine, Candidate, CandidateFilter, WINDOW_SCALE};
 use crate::{DetectorConfig, GrayView};
 
 /// Least 3x3 votes of a centre peak per pixel of circumference (`2 pi r + 4`, `r` the mean
-/// distance of its votes); a dark disc's rim gives about 1.
-pub const MIN_PEAK_SCORE: f32 = 0.6;
-/// Least votes in a peak's own cell.
-pub const MIN_PEAK_CELL: u32 = 3;
+/// half-chord of its votes); a dark disc's rim gives about 1.
+pub const MIN_PEAK_SCORE: f32 = 0.3;
 /// Least 3x3 sum of centre votes at a peak.
-pub const MIN_CENTER_VOTES: u32 = 7;
-/// Most centre peaks examined per frame (the strongest).
-pub const MAX_PEAKS: usize = 2048;
-/// Least share of a circle's circumference (`2 pi r` edge points) that must vote for its
-/// radius.
+pub const MIN_CENTER_VOTES: u32 = 6;
+/// Most centre peaks examined per level and frame (the strongest).
+pub const MAX_PEAKS: usize = 1024;
+/// Least share of a circle's circumference (`pi (a + b)` edge points) whose votes must fall
+/// in its radius band.
 pub const MIN_SUPPORT: f64 = 0.3;
 /// Least contrast, percent of the bright side, between the pixels two pixels either side
 /// of an edge point along its gradient (a quarter for printed ink, relaxed for blur).
 pub const EDGE_RELATIVE_CONTRAST: i32 = 20;
-/// Fixed-point shift of the ray stepping (16.16).
-const FP: u32 = 16;
+/// Least half-chord searched on the levels above the frame, level pixels.
+pub const LEVEL_RMIN: i32 = 2;
+/// Largest half-chord searched on every level, level pixels (the next level's range starts
+/// at half of it in its own pixels, so consecutive levels overlap).
+pub const LEVEL_RMAX: i32 = 9;
+/// Half-angle of the cone around the ray against the gradient in which the opposite edge
+/// point is looked for, degrees: an ellipse of axis ratio `q` has its opposite point up to
+/// `atan((1 - q^2) / 2q)` off the normal (37 degrees at `q` = 0.5).
+pub const CONE_DEG: f64 = 40.0;
+/// Most angle between one edge point's gradient and the reverse of its partner's, degrees.
+pub const OPPOSITE_DEG: f64 = 30.0;
+/// Side of the grid cells the edges are bucketed by, pixels.
+const CELL: i32 = 8;
+/// Most pyramid levels.
+const MAX_LEVELS: usize = 6;
+/// Gradient direction buckets (each 22.5 degrees); the partner search reads the opposite
+/// bucket and its two neighbours.
+const BINS: usize = 16;
+/// Fixed-point shift of the unit vectors (Q14).
+const Q: u32 = 14;
 
 /// Least L1 Sobel magnitude `|gx| + |gy|` of an edge point: a sharp step of `c` grey
-/// levels gives `4c` to `8c`; the threshold is `2 min_contrast`, relaxed for blur.
+/// levels gives `4c` to `8c`; the threshold is `3 min_contrast`, relaxed for blur.
 pub fn edge_threshold(cfg: &DetectorConfig) -> i32 {
     (3 * i32::from(cfg.min_contrast)).max(16)
 }
 
-/// An edge point: where its ray starts (16.16 fixed point, pixel centre) and its unit step
-/// against the gradient.
+/// An edge point of one level.
 #[derive(Clone, Copy, Debug, Default)]
 struct Edge {
     x: i32,
     y: i32,
+    /// Unit vector against the gradient (towards the dark side), Q14.
     ux: i32,
     uy: i32,
-    /// The ray ends at the first pixel brighter than this (it has left the dark disc).
-    stop: u8,
+    /// Grey level at the edge point: the midpoint of a pair must be darker than both.
+    level: u8,
+    /// Gradient direction bucket.
+    bin: u8,
+    /// Steps along the ray until it leaves the dark side (first pixel brighter than
+    /// `level + margin`).
+    exit: u8,
 }
 
-/// A centre peak of the accumulator.
+/// A centre vote: the midpoint of two opposite edge points.
+#[derive(Clone, Copy, Debug, Default)]
+struct Vote {
+    /// Accumulator cell.
+    cell: u32,
+    /// Midpoint, in half level pixels.
+    x2: u32,
+    y2: u32,
+    /// Chord length, level pixels (rounded).
+    chord: u16,
+}
+
+/// A centre peak of a level's accumulator.
 #[derive(Clone, Copy, Debug, Default)]
 struct Peak {
-    /// Full-resolution cells of the peak's 3x3 neighbourhood at its level, inclusive.
-    x0: u32,
-    y0: u32,
-    x1: u32,
-    y1: u32,
-    /// Accumulator level (0: pixels, 1: 2x2 cells, 2: 4x4 cells) and the cell there.
-    level: u8,
     cx: u32,
     cy: u32,
-    /// 3x3 vote sum against the circumference at the votes' mean distance.
+    /// 3x3 vote sum against the circumference at the votes' mean half-chord.
     score: f32,
+}
+
+/// Per peak: its votes' sums, filled from the vote list.
+#[derive(Clone, Copy, Debug, Default)]
+struct PeakSums {
+    n: u32,
+    x2: u64,
+    y2: u64,
 }
 
 /// Counts of the last frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct HoughStats {
-    /// Edge points after non-maximum suppression.
+    /// Edge points after non-maximum suppression, over all levels.
     pub edges: usize,
-    /// Centre peaks examined.
+    /// Centre peaks examined, over all levels.
     pub peaks: usize,
+}
+
+/// One pyramid level's buffers.
+#[derive(Clone, Debug, Default)]
+struct Level {
+    width: usize,
+    height: usize,
+    /// The level's image (empty for level 0, which is the frame itself).
+    img: Vec<u8>,
+    gx: Vec<i16>,
+    gy: Vec<i16>,
+    mag: Vec<u16>,
+    /// Centre votes per cell, and their summed chord lengths.
+    acc: Vec<u32>,
+    acc_len: Vec<u32>,
+    /// Per cell: 0, or 1 + the index of the peak whose 3x3 neighbourhood holds it.
+    peak_map: Vec<u16>,
 }
 
 /// The Hough candidate finder; create once and reuse (its buffers grow to the largest frame
@@ -94,25 +161,28 @@ pub struct HoughStats {
 pub struct HoughFinder {
     width: usize,
     height: usize,
-    gx: Vec<i16>,
-    gy: Vec<i16>,
-    mag: Vec<u16>,
+    levels: Vec<Level>,
     edges: Vec<Edge>,
-    acc: Vec<u32>,
-    /// Per pixel: the sum of the ray distances of its votes.
-    acc_r: Vec<u32>,
-    /// The accumulators summed over 2x2 and 4x4 cells, for the spread-out votes of tilted
-    /// or blurred circles.
-    coarse: [(Vec<u32>, Vec<u32>); 2],
-    /// Per pixel: 0, or 1 + the index of the peak whose 3x3 neighbourhood holds it.
-    peak_map: [Vec<u16>; 3],
+    /// The edges bucketed by (direction bucket, grid cell), and the bucket starts.
+    sorted: Vec<Edge>,
+    starts: Vec<u32>,
+    votes: Vec<Vote>,
     peaks: Vec<Peak>,
-    /// Per peak: votes by ray distance `rmin..=rmax`, row-major.
+    sums: Vec<PeakSums>,
+    /// Per peak: votes by chord length `0..=2 LEVEL_RMAX + 1`, row-major.
     hist: Vec<u16>,
     /// Candidates before de-duplication, with their support.
     found: Vec<(f64, Candidate)>,
     stats: HoughStats,
+    /// Cosines of [`CONE_DEG`] and [`OPPOSITE_DEG`], Q14.
+    cos_cone: i64,
+    /// Rotations by plus and minus [`CONE_DEG`] (cos, sin), Q14.
+    cone: [[i32; 2]; 2],
+    cos_opposite: i64,
 }
+
+/// Chord-length bins of the radius histograms.
+const NBINS: usize = 2 * LEVEL_RMAX as usize + 2;
 
 impl HoughFinder {
     /// Counts of the last call to [`HoughFinder::find`].
@@ -134,88 +204,132 @@ impl HoughFinder {
         if w < 8 || h < 8 || w > usize::from(u16::MAX) || h > usize::from(u16::MAX) {
             return;
         }
-        self.resize(w, h);
         let dmax = filter.max_diameter(w, h);
-        let rmin = ((cfg.min_diameter_px / 2.0).floor() as i32).max(1);
-        let rmax = ((dmax / 2.0).ceil() as i32 + 1).max(rmin + 1);
-        self.gradients(img);
-        self.edge_points(img, edge_threshold(cfg), cfg.min_contrast / 2);
-        self.stats.edges = self.edges.len();
-        self.acc.fill(0);
-        self.acc_r.fill(0);
-        self.vote(img, rmin, rmax);
-        self.find_peaks();
-        self.stats.peaks = self.peaks.len();
-        self.radius_histograms(img, rmin, rmax);
-        self.candidates(img, cfg, filter, rmin, rmax);
-        self.dedupe(out);
-        // Unmark the peaks for the next frame (cheaper than clearing the map).
-        for p in &self.peaks {
-            mark(&mut self.peak_map, w, p, 0);
+        let rmin = (cfg.min_diameter_px / 2.0).max(1.0);
+        let rmax = (dmax / 2.0).max(rmin + 1.0);
+        // Levels until the largest radius is covered (the levels' images at least 16 px).
+        let mut nlevels = 1;
+        while nlevels < MAX_LEVELS
+            && f64::from(LEVEL_RMAX) * f64::from(1u32 << (nlevels - 1)) < rmax
+            && (w >> nlevels) >= 16
+            && (h >> nlevels) >= 16
+        {
+            nlevels += 1;
         }
+        self.resize(img, nlevels);
+        let scale = |v: f64| (v * f64::from(1 << Q)).round() as i64;
+        self.cos_cone = scale(CONE_DEG.to_radians().cos());
+        self.cos_opposite = scale(OPPOSITE_DEG.to_radians().cos());
+        let (sn, cs) = CONE_DEG.to_radians().sin_cos();
+        self.cone = [
+            [scale(cs) as i32, scale(sn) as i32],
+            [scale(cs) as i32, -scale(sn) as i32],
+        ];
+        self.found.clear();
+        let threshold = edge_threshold(cfg);
+        let margin = cfg.min_contrast / 2;
+        for l in 0..nlevels {
+            let lo = if l == 0 {
+                // Tilted circles of the least size have half-chords down to half of it.
+                ((0.5 * rmin).floor() as i32).max(1)
+            } else {
+                LEVEL_RMIN
+            };
+            let mut level = std::mem::take(&mut self.levels[l]);
+            let limg = std::mem::take(&mut level.img);
+            let view = if l == 0 {
+                Ok(*img)
+            } else {
+                GrayView::new(&limg, level.width, level.height)
+            };
+            if let Ok(view) = view {
+                gradients(&view, &mut level);
+                self.edge_points(&view, &level, threshold, margin);
+                self.stats.edges += self.edges.len();
+                self.bucket(&level);
+                self.vote(&view, &mut level, lo, LEVEL_RMAX);
+                self.find_peaks(&level);
+                self.stats.peaks += self.peaks.len();
+                self.radius_histograms(&mut level);
+                self.candidates(img, cfg, filter, l, lo);
+                // Unmark the peaks for the next frame (cheaper than clearing the map).
+                for p in &self.peaks {
+                    mark(&mut level.peak_map, level.width, p, 0);
+                }
+            }
+            level.img = limg;
+            self.levels[l] = level;
+        }
+        self.dedupe(out);
     }
 
-    fn resize(&mut self, w: usize, h: usize) {
-        let n = w * h;
-        if (self.width, self.height) != (w, h) {
+    /// Sizes the levels for `img` and fills the pyramid's images.
+    fn resize(&mut self, img: &GrayView<'_>, nlevels: usize) {
+        let (w, h) = (img.width(), img.height());
+        if (self.width, self.height) != (w, h) || self.levels.len() != nlevels {
             self.width = w;
             self.height = h;
-            self.gx.clear();
-            self.gx.resize(n, 0);
-            self.gy.clear();
-            self.gy.resize(n, 0);
-            self.mag.clear();
-            self.mag.resize(n, 0);
-            self.acc.clear();
-            self.acc.resize(n, 0);
-            self.acc_r.clear();
-            self.acc_r.resize(n, 0);
-            for (l, m) in self.peak_map.iter_mut().enumerate() {
-                m.clear();
-                m.resize((w >> l) * (h >> l), 0);
+            self.levels.resize_with(nlevels, Level::default);
+            for (l, lv) in self.levels.iter_mut().enumerate() {
+                let (lw, lh) = (w >> l, h >> l);
+                let n = lw * lh;
+                lv.width = lw;
+                lv.height = lh;
+                if l > 0 {
+                    zeroed(&mut lv.img, n);
+                }
+                zeroed(&mut lv.gx, n);
+                zeroed(&mut lv.gy, n);
+                zeroed(&mut lv.mag, n);
+                zeroed(&mut lv.acc, n);
+                zeroed(&mut lv.acc_len, n);
+                zeroed(&mut lv.peak_map, n);
+            }
+        }
+        for l in 1..nlevels {
+            let (done, rest) = self.levels.split_at_mut(l);
+            let dst = &mut rest[0];
+            let (dw, dh) = (dst.width, dst.height);
+            for y in 0..dh {
+                let (r0, r1): (&[u8], &[u8]) = if l == 1 {
+                    (img.row(2 * y), img.row(2 * y + 1))
+                } else {
+                    let src = &done[l - 1];
+                    let sw = src.width;
+                    (
+                        &src.img[2 * y * sw..(2 * y + 1) * sw],
+                        &src.img[(2 * y + 1) * sw..(2 * y + 2) * sw],
+                    )
+                };
+                let row = &mut dst.img[y * dw..(y + 1) * dw];
+                for (x, d) in row.iter_mut().enumerate() {
+                    let s = u32::from(r0[2 * x])
+                        + u32::from(r0[2 * x + 1])
+                        + u32::from(r1[2 * x])
+                        + u32::from(r1[2 * x + 1]);
+                    *d = ((s + 2) >> 2) as u8;
+                }
             }
         }
     }
 
-    /// Sobel gradients and their L1 magnitude; the border rows and columns stay 0.
-    fn gradients(&mut self, img: &GrayView<'_>) {
-        let w = self.width;
-        for y in 1..self.height - 1 {
-            let (r0, r1, r2) = (img.row(y - 1), img.row(y), img.row(y + 1));
-            let o = y * w;
-            let gx = &mut self.gx[o..o + w];
-            let gy = &mut self.gy[o..o + w];
-            let mag = &mut self.mag[o..o + w];
-            for x in 1..w - 1 {
-                let p = |r: &[u8], i: usize| i32::from(r[i]);
-                let sx = (p(r0, x + 1) + 2 * p(r1, x + 1) + p(r2, x + 1))
-                    - (p(r0, x - 1) + 2 * p(r1, x - 1) + p(r2, x - 1));
-                let sy = (p(r2, x - 1) + 2 * p(r2, x) + p(r2, x + 1))
-                    - (p(r0, x - 1) + 2 * p(r0, x) + p(r0, x + 1));
-                // |sx|, |sy| <= 1020: they fit i16, their sum u16.
-                gx[x] = sx as i16;
-                gy[x] = sy as i16;
-                mag[x] = (sx.unsigned_abs() + sy.unsigned_abs()) as u16;
-            }
-        }
-    }
-
-    /// Edge points: magnitude at least `threshold` and a maximum across the edge.
+    /// Edge points: magnitude at least `threshold`, a maximum across the edge, and printed
+    /// ink's contrast across it.
     #[allow(clippy::needless_range_loop)] // x indexes the gradients, the image and its neighbours
-    fn edge_points(&mut self, img: &GrayView<'_>, threshold: i32, margin: u8) {
+    fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8) {
         self.edges.clear();
-        let w = self.width;
-        let half = 1i32 << (FP - 1);
-        for y in 2..self.height - 2 {
+        let max_chord = 2 * LEVEL_RMAX + 3;
+        let w = lv.width;
+        for y in 2..lv.height.saturating_sub(2) {
             let o = y * w;
             let row = img.row(y);
             for x in 2..w - 2 {
                 let i = o + x;
-                let m = i32::from(self.mag[i]);
+                let m = i32::from(lv.mag[i]);
                 if m < threshold {
                     continue;
                 }
-                let (gx, gy) = (i32::from(self.gx[i]), i32::from(self.gy[i]));
+                let (gx, gy) = (i32::from(lv.gx[i]), i32::from(lv.gy[i]));
                 let (ax, ay) = (gx.abs(), gy.abs());
                 // Neighbours across the edge (tan(22.5 deg) ~ 106 / 256), and the step
                 // (qx, qy) towards the dark side.
@@ -229,7 +343,7 @@ impl HoughFinder {
                 };
                 let step = qy as isize * w as isize + qx as isize;
                 let (na, nb) = ((i as isize - step) as usize, (i as isize + step) as usize);
-                let (ma, mb) = (i32::from(self.mag[na]), i32::from(self.mag[nb]));
+                let (ma, mb) = (i32::from(lv.mag[na]), i32::from(lv.mag[nb]));
                 if m < ma || m <= mb {
                     continue;
                 }
@@ -249,97 +363,179 @@ impl HoughFinder {
                 {
                     continue;
                 }
-                let scale = (1u32 << FP) as f32 / ((gx * gx + gy * gy) as f32).sqrt();
-                let round = |v: f32| (v + 0.5f32.copysign(v)) as i32;
+                let (ux, uy) = unit(-gx, -gy);
+                // The ray must leave the dark side within the longest chord searched: the
+                // rims of larger dark regions are another level's or none.
+                let Some(exit) =
+                    ray_exit(img, x, y, ux, uy, row[x].saturating_add(margin), max_chord)
+                else {
+                    continue;
+                };
                 self.edges.push(Edge {
-                    x: ((x as i32) << FP) + half,
-                    y: ((y as i32) << FP) + half,
-                    ux: round(-(gx as f32) * scale),
-                    uy: round(-(gy as f32) * scale),
-                    stop: row[x].saturating_add(margin),
+                    x: x as i32,
+                    y: y as i32,
+                    ux,
+                    uy,
+                    level: row[x],
+                    bin: direction_bin(ux, uy),
+                    exit,
                 });
             }
         }
     }
 
-    /// First pass: every edge votes along its ray for the centres `rmin..=rmax` away.
-    fn vote(&mut self, img: &GrayView<'_>, rmin: i32, rmax: i32) {
-        let (w, h) = (self.width as u32, self.height as u32);
-        let (acc, acc_r) = (&mut self.acc, &mut self.acc_r);
+    /// Counting sort of the edges by (direction bucket, grid cell of [`CELL`] pixels),
+    /// each bucket in raster order.
+    fn bucket(&mut self, lv: &Level) {
+        let (gw, gh) = grid_size(lv);
+        let ncells = gw * gh;
+        let n = BINS * ncells + 1;
+        self.starts.clear();
+        self.starts.resize(n, 0);
         for e in &self.edges {
-            let (mut px, mut py) = (e.x + rmin * e.ux, e.y + rmin * e.uy);
-            for r in rmin..=rmax {
-                let (xi, yi) = ((px >> FP) as u32, (py >> FP) as u32);
-                if xi >= w || yi >= h || img.row(yi as usize)[xi as usize] > e.stop {
-                    break;
-                }
-                let i = (yi * w + xi) as usize;
-                acc[i] += 1;
-                acc_r[i] = acc_r[i].saturating_add(r as u32);
-                px += e.ux;
-                py += e.uy;
-            }
+            self.starts[bucket_of(e, (gw, gh)) + 1] += 1;
         }
+        for i in 1..n {
+            self.starts[i] += self.starts[i - 1];
+        }
+        self.sorted.clear();
+        self.sorted.resize(self.edges.len(), Edge::default());
+        // `starts[k]` walks through bucket k, then holds its end: the start of k + 1.
+        for e in &self.edges {
+            let k = bucket_of(e, (gw, gh));
+            let s = &mut self.starts[k];
+            self.sorted[*s as usize] = *e;
+            *s += 1;
+        }
+        // Shift back: bucket k is now starts[k - 1]..starts[k].
+        for i in (1..n).rev() {
+            self.starts[i] = self.starts[i - 1];
+        }
+        self.starts[0] = 0;
     }
 
-    /// Local maxima of the accumulator and of its 2x2 and 4x4 sums with enough votes around
-    /// them; the strongest [`MAX_PEAKS`].
-    fn find_peaks(&mut self) {
-        self.peaks.clear();
-        let (w, h) = (self.width, self.height);
-        peaks_in(
-            &self.acc,
-            &self.acc_r,
-            w,
-            h,
-            1,
-            MIN_PEAK_CELL,
-            &mut self.peaks,
-        );
-        let (mut src_w, mut src_h) = (w, h);
-        for level in 0..2 {
-            let (cw, ch) = (src_w / 2, src_h / 2);
-            let dst = level;
-            let mut a = std::mem::take(&mut self.coarse[dst].0);
-            let mut ar = std::mem::take(&mut self.coarse[dst].1);
-            a.clear();
-            a.resize(cw * ch, 0);
-            ar.clear();
-            ar.resize(cw * ch, 0);
-            {
-                let (fa, fr): (&[u32], &[u32]) = if level == 0 {
-                    (&self.acc, &self.acc_r)
-                } else {
-                    (&self.coarse[0].0, &self.coarse[0].1)
-                };
-                for y in 0..ch {
-                    for x in 0..cw {
-                        let (i, j) = (2 * y * src_w + 2 * x, (2 * y + 1) * src_w + 2 * x);
-                        a[y * cw + x] = fa[i] + fa[i + 1] + fa[j] + fa[j + 1];
-                        ar[y * cw + x] = fr[i]
-                            .saturating_add(fr[i + 1])
-                            .saturating_add(fr[j])
-                            .saturating_add(fr[j + 1]);
+    /// Every edge votes for the midpoint between it and its partner: the edge on the far
+    /// side of the dark disc, `2 lo..=2 hi` away within the cone around its ray against the
+    /// gradient, whose gradient is most nearly opposite.
+    fn vote(&mut self, img: &GrayView<'_>, lv: &mut Level, lo: i32, hi: i32) {
+        self.votes.clear();
+        lv.acc.fill(0);
+        lv.acc_len.fill(0);
+        let (gw, gh) = grid_size(lv);
+        let (dmin, dmax) = (2 * lo, 2 * hi);
+        let (cos_cone2, cos_opp) = (self.cos_cone * self.cos_cone, self.cos_opposite);
+        let w = lv.width;
+        for p in &self.sorted {
+            // An ellipse's point opposite P is `exit` to 1.85 `exit` away (axis ratio 1/2),
+            // the ray's exit `exit` along P's normal chord.
+            let t = i32::from(p.exit);
+            let lo_d = dmin.max(t - 3);
+            let hi_d = dmax.min((19 * t) / 10 + 2);
+            if lo_d > hi_d {
+                continue;
+            }
+            let (dmin2, dmax2) = (i64::from(lo_d * lo_d), i64::from(hi_d * hi_d));
+            // The cells the cone's sector of distances `lo_d..=hi_d` can reach.
+            let ([x0, y0], [x1, y1]) = sector_box(p, lo_d, hi_d, self.cone);
+            let (x0, x1) = ((x0.max(0) / CELL), (x1 / CELL).min(gw as i32 - 1));
+            let (y0, y1) = ((y0.max(0) / CELL), (y1 / CELL).min(gh as i32 - 1));
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            let opposite = (usize::from(p.bin) + BINS / 2) % BINS;
+            let mut best: Option<(i64, Edge)> = None;
+            for db in [BINS - 1, 0, 1] {
+                let bin = (opposite + db) % BINS;
+                for gy in y0..=y1 {
+                    let row = (bin * gh + gy as usize) * gw;
+                    let (s, e) = (
+                        self.starts[row + x0 as usize] as usize,
+                        self.starts[row + x1 as usize + 1] as usize,
+                    );
+                    for q in &self.sorted[s..e] {
+                        let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
+                        let d2 = dx * dx + dy * dy;
+                        if d2 < dmin2 || d2 > dmax2 {
+                            continue;
+                        }
+                        // Along the ray, within the cone (both sides Q14).
+                        let along = dx * i64::from(p.ux) + dy * i64::from(p.uy);
+                        if along <= 0 || along * along < cos_cone2 * d2 {
+                            continue;
+                        }
+                        // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
+                        let dot =
+                            i64::from(p.ux) * i64::from(q.ux) + i64::from(p.uy) * i64::from(q.uy);
+                        if dot > -cos_opp << Q {
+                            continue;
+                        }
+                        if best.is_none_or(|b| dot < b.0) {
+                            best = Some((dot, *q));
+                        }
                     }
                 }
             }
-            let scale = 2usize << level;
-            peaks_in(
-                &a,
-                &ar,
-                cw,
-                ch,
-                scale,
-                MIN_PEAK_CELL * scale as u32,
-                &mut self.peaks,
-            );
-            self.coarse[dst] = (a, ar);
-            (src_w, src_h) = (cw, ch);
+            let Some((_, q)) = best else {
+                continue;
+            };
+            let (x2, y2) = ((p.x + q.x) as u32, (p.y + q.y) as u32);
+            let (mx, my) = ((x2 / 2) as usize, (y2 / 2) as usize);
+            // The midpoint must be darker than both rims.
+            if img.row(my)[mx] > p.level.min(q.level) {
+                continue;
+            }
+            let (dx, dy) = (f64::from(q.x - p.x), f64::from(q.y - p.y));
+            let chord = dx.hypot(dy).round() as u16;
+            let i = my * w + mx;
+            lv.acc[i] += 1;
+            lv.acc_len[i] += u32::from(chord);
+            self.votes.push(Vote {
+                cell: i as u32,
+                x2,
+                y2,
+                chord,
+            });
         }
-        // Clip the footprints to the image.
-        for p in &mut self.peaks {
-            p.x1 = p.x1.min(w as u32 - 1);
-            p.y1 = p.y1.min(h as u32 - 1);
+    }
+
+    /// Local maxima of the accumulator with enough votes around them; the strongest
+    /// [`MAX_PEAKS`].
+    fn find_peaks(&mut self, lv: &Level) {
+        self.peaks.clear();
+        let (w, h) = (lv.width, lv.height);
+        let (acc, acc_len) = (&lv.acc, &lv.acc_len);
+        for y in 1..h - 1 {
+            let o = y * w;
+            for x in 1..w - 1 {
+                let i = o + x;
+                let v = acc[i];
+                if v == 0 {
+                    continue;
+                }
+                // Ties go to the first in raster order.
+                let before = [i - w - 1, i - w, i - w + 1, i - 1];
+                let after = [i + 1, i + w - 1, i + w, i + w + 1];
+                if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
+                    continue;
+                }
+                let (mut sum, mut sum_len) = (v, u64::from(acc_len[i]));
+                for &j in before.iter().chain(after.iter()) {
+                    sum += acc[j];
+                    sum_len += u64::from(acc_len[j]);
+                }
+                if sum < MIN_CENTER_VOTES {
+                    continue;
+                }
+                let r = 0.5 * sum_len as f32 / sum as f32;
+                let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
+                if score >= MIN_PEAK_SCORE {
+                    self.peaks.push(Peak {
+                        cx: x as u32,
+                        cy: y as u32,
+                        score,
+                    });
+                }
+            }
         }
         if self.peaks.len() > MAX_PEAKS {
             self.peaks
@@ -348,123 +544,71 @@ impl HoughFinder {
         }
     }
 
-    /// Second pass: the rays that cross a peak's 3x3 cells, counted by distance.
-    fn radius_histograms(&mut self, img: &GrayView<'_>, rmin: i32, rmax: i32) {
-        let w = self.width;
+    /// The votes in each peak's 3x3 cells, counted by chord length, and their mean midpoint.
+    fn radius_histograms(&mut self, lv: &mut Level) {
         // Weakest first, so that the strongest peak owns the cells peaks share.
         self.peaks
             .sort_unstable_by(|a, b| a.score.total_cmp(&b.score));
         for (k, p) in self.peaks.iter().enumerate() {
-            mark(&mut self.peak_map, w, p, k as u16 + 1);
+            mark(&mut lv.peak_map, lv.width, p, k as u16 + 1);
         }
-        let nr = (rmax - rmin + 1) as usize;
         self.hist.clear();
-        self.hist.resize(self.peaks.len() * nr, 0);
-        let (w, h) = (self.width as u32, self.height as u32);
-        let (maps, hist) = (&self.peak_map, &mut self.hist);
-        let (w1, w2) = ((w >> 1) as usize, (w >> 2) as usize);
-        for e in &self.edges {
-            let (mut px, mut py) = (e.x + rmin * e.ux, e.y + rmin * e.uy);
-            for r in 0..nr {
-                let (xi, yi) = ((px >> FP) as u32, (py >> FP) as u32);
-                if xi >= w || yi >= h || img.row(yi as usize)[xi as usize] > e.stop {
-                    break;
-                }
-                let (xi, yi) = (xi as usize, yi as usize);
-                let ids = [
-                    maps[0][yi * w as usize + xi],
-                    if xi >> 1 < w1 {
-                        maps[1]
-                            .get((yi >> 1) * w1 + (xi >> 1))
-                            .copied()
-                            .unwrap_or(0)
-                    } else {
-                        0
-                    },
-                    if xi >> 2 < w2 {
-                        maps[2]
-                            .get((yi >> 2) * w2 + (xi >> 2))
-                            .copied()
-                            .unwrap_or(0)
-                    } else {
-                        0
-                    },
-                ];
-                for id in ids {
-                    if id != 0 {
-                        let c = &mut hist[(usize::from(id) - 1) * nr + r];
-                        *c = c.saturating_add(1);
-                    }
-                }
-                px += e.ux;
-                py += e.uy;
+        self.hist.resize(self.peaks.len() * NBINS, 0);
+        self.sums.clear();
+        self.sums.resize(self.peaks.len(), PeakSums::default());
+        for v in &self.votes {
+            let id = lv.peak_map[v.cell as usize];
+            if id == 0 {
+                continue;
             }
+            let k = usize::from(id) - 1;
+            let c = &mut self.hist[k * NBINS + usize::from(v.chord).min(NBINS - 1)];
+            *c = c.saturating_add(1);
+            let s = &mut self.sums[k];
+            s.n += 1;
+            s.x2 += u64::from(v.x2);
+            s.y2 += u64::from(v.y2);
         }
     }
 
-    /// Each peak's best radius, then the grey-level tests and the refinement.
+    /// Each peak's best radius band, then the grey-level tests and the refinement on the
+    /// frame.
     fn candidates(
         &mut self,
         img: &GrayView<'_>,
         cfg: &DetectorConfig,
         filter: &CandidateFilter,
-        rmin: i32,
-        rmax: i32,
+        level: usize,
+        lo: i32,
     ) {
-        self.found.clear();
-        let nr = (rmax - rmin + 1) as usize;
         let dmin = cfg.min_diameter_px;
         let dmax = filter.max_diameter(img.width(), img.height());
-        let w = self.width;
-        for (k, p) in self.peaks.iter().enumerate() {
-            let hist = &self.hist[k * nr..(k + 1) * nr];
-            // The radius with the most support against its circumference.
-            let mut best: Option<(f64, f64, f64)> = None; // (score, radius, support)
-            for i in 0..nr {
-                let lo = i.saturating_sub(1);
-                let hi = (i + 1).min(nr - 1);
-                let s: u32 = hist[lo..=hi].iter().map(|&c| u32::from(c)).sum();
-                let r = f64::from(rmin) + i as f64;
-                let circ = 2.0 * PI * r;
-                let support = f64::from(s);
-                if support < MIN_SUPPORT * circ || s < 5 {
-                    continue;
-                }
-                let score = support / (circ + 4.0);
-                if best.is_none_or(|b| score > b.0) {
-                    let wsum: f64 = (lo..=hi).map(|j| f64::from(hist[j])).sum();
-                    let rs: f64 = (lo..=hi)
-                        .map(|j| f64::from(hist[j]) * (f64::from(rmin) + j as f64))
-                        .sum::<f64>()
-                        / wsum.max(1.0);
-                    best = Some((score, rs, support));
-                }
+        let s = f64::from(1u32 << level);
+        let lo = 2 * lo as usize;
+        for k in 0..self.peaks.len() {
+            let sums = self.sums[k];
+            if sums.n == 0 {
+                continue;
             }
-            let Some((score, r, _)) = best else {
+            let hist = &self.hist[k * NBINS..(k + 1) * NBINS];
+            let Some((score, chord)) = best_band(hist, lo) else {
                 continue;
             };
+            // Edge points sit on the rim's pixels, half a pixel inside it on average.
+            let r = 0.5 * (chord + 1.0) * s;
             if !(dmin..=dmax).contains(&(2.0 * r)) {
                 continue;
             }
-            // Sub-pixel centre of the votes in the peak's cells.
-            let (mut sx, mut sy, mut sv) = (0.0, 0.0, 0.0);
-            for y in p.y0..=p.y1 {
-                for x in p.x0..=p.x1 {
-                    let v = f64::from(self.acc[y as usize * w + x as usize]);
-                    sx += v * f64::from(x);
-                    sy += v * f64::from(y);
-                    sv += v;
-                }
-            }
-            if sv <= 0.0 {
-                continue;
-            }
-            let c = [sx / sv, sy / sv];
+            // Mean midpoint, level pixels, to frame pixels (a level pixel's centre is the
+            // centre of its 2^l x 2^l frame pixels).
+            let n = f64::from(sums.n);
+            let to_frame = |v2: u64| s * (0.5 * v2 as f64 / n) + 0.5 * (s - 1.0);
+            let c = [to_frame(sums.x2), to_frame(sums.y2)];
             let Some(cand) = measure(img, cfg, filter, c, r) else {
                 continue;
             };
             let d = cand.diameter();
-            if !(dmin..=dmax).contains(&d) || !(0.6..=1.6).contains(&(d / (2.0 * r))) {
+            if !(dmin..=dmax).contains(&d) || !(0.5..=1.6).contains(&(d / (2.0 * r))) {
                 continue;
             }
             self.found.push((score, cand));
@@ -489,71 +633,161 @@ impl HoughFinder {
     }
 }
 
-/// Appends the local maxima of `acc` (a `w` x `h` accumulator whose cells are `scale` x
-/// `scale` pixels) with at least `min_cell` votes, [`MIN_CENTER_VOTES`] in their 3x3
-/// neighbourhood and a score of [`MIN_PEAK_SCORE`].
-fn peaks_in(
-    acc: &[u32],
-    acc_r: &[u32],
-    w: usize,
-    h: usize,
-    scale: usize,
-    min_cell: u32,
-    out: &mut Vec<Peak>,
-) {
-    if w < 3 || h < 3 {
-        return;
-    }
-    for y in 1..h - 1 {
+/// Clears `v` to `n` zeros (keeping its allocation when it is large enough).
+fn zeroed<T: Copy + Default>(v: &mut Vec<T>, n: usize) {
+    v.clear();
+    v.resize(n, T::default());
+}
+
+/// Sobel gradients of a level and their L1 magnitude; the border rows and columns stay 0.
+fn gradients(img: &GrayView<'_>, lv: &mut Level) {
+    let w = lv.width;
+    for y in 1..lv.height - 1 {
+        let (r0, r1, r2) = (img.row(y - 1), img.row(y), img.row(y + 1));
         let o = y * w;
+        let gx = &mut lv.gx[o..o + w];
+        let gy = &mut lv.gy[o..o + w];
+        let mag = &mut lv.mag[o..o + w];
         for x in 1..w - 1 {
-            let i = o + x;
-            let v = acc[i];
-            if v < min_cell {
-                continue;
-            }
-            // Ties go to the first in raster order.
-            let before = [i - w - 1, i - w, i - w + 1, i - 1];
-            let after = [i + 1, i + w - 1, i + w, i + w + 1];
-            if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
-                continue;
-            }
-            let (mut sum, mut sum_r) = (v, u64::from(acc_r[i]));
-            for &j in before.iter().chain(after.iter()) {
-                sum += acc[j];
-                sum_r += u64::from(acc_r[j]);
-            }
-            if sum < MIN_CENTER_VOTES {
-                continue;
-            }
-            let r = sum_r as f32 / sum as f32;
-            let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
-            if score >= MIN_PEAK_SCORE {
-                let s = scale as u32;
-                out.push(Peak {
-                    level: scale.trailing_zeros() as u8,
-                    cx: x as u32,
-                    cy: y as u32,
-                    x0: (x as u32 - 1) * s,
-                    y0: (y as u32 - 1) * s,
-                    x1: (x as u32 + 2) * s - 1,
-                    y1: (y as u32 + 2) * s - 1,
-                    score,
-                });
-            }
+            let p = |r: &[u8], i: usize| i32::from(r[i]);
+            let sx = (p(r0, x + 1) + 2 * p(r1, x + 1) + p(r2, x + 1))
+                - (p(r0, x - 1) + 2 * p(r1, x - 1) + p(r2, x - 1));
+            let sy = (p(r2, x - 1) + 2 * p(r2, x) + p(r2, x + 1))
+                - (p(r0, x - 1) + 2 * p(r0, x) + p(r0, x + 1));
+            // |sx|, |sy| <= 1020: they fit i16, their sum u16.
+            gx[x] = sx as i16;
+            gy[x] = sy as i16;
+            mag[x] = (sx.unsigned_abs() + sy.unsigned_abs()) as u16;
         }
     }
 }
 
+/// The unit vector of `(x, y)` (not both 0), Q14.
+fn unit(x: i32, y: i32) -> (i32, i32) {
+    let s = f64::from(1u32 << Q) / f64::from(x * x + y * y).sqrt();
+    (
+        (f64::from(x) * s).round() as i32,
+        (f64::from(y) * s).round() as i32,
+    )
+}
+
+/// Steps from pixel `(x, y)` along the unit vector `(ux, uy)` (Q14) until the first pixel
+/// brighter than `stop`, if within `max` steps and the image.
+fn ray_exit(
+    img: &GrayView<'_>,
+    x: usize,
+    y: usize,
+    ux: i32,
+    uy: i32,
+    stop: u8,
+    max: i32,
+) -> Option<u8> {
+    let half = 1i32 << (Q - 1);
+    let (mut px, mut py) = (((x as i32) << Q) + half, ((y as i32) << Q) + half);
+    let (w, h) = (img.width() as u32, img.height() as u32);
+    for t in 1..=max {
+        px += ux;
+        py += uy;
+        let (xi, yi) = ((px >> Q) as u32, (py >> Q) as u32);
+        if xi >= w || yi >= h {
+            return None;
+        }
+        if img.row(yi as usize)[xi as usize] > stop {
+            return Some(t as u8);
+        }
+    }
+    None
+}
+
+/// The direction bucket of a unit vector, `0..BINS`.
+fn direction_bin(ux: i32, uy: i32) -> u8 {
+    let a = f64::from(uy).atan2(f64::from(ux)); // -pi..=pi
+    let b = ((a + PI) / (2.0 * PI) * BINS as f64).floor() as usize;
+    b.min(BINS - 1) as u8
+}
+
+/// Grid cells (of [`CELL`] pixels) across and down a level.
+fn grid_size(lv: &Level) -> (usize, usize) {
+    let c = CELL as usize;
+    (lv.width.div_ceil(c), lv.height.div_ceil(c))
+}
+
+/// The bucket of an edge: direction bucket, then grid row and column.
+fn bucket_of(e: &Edge, (gw, gh): (usize, usize)) -> usize {
+    let c = CELL;
+    (usize::from(e.bin) * gh + (e.y / c) as usize) * gw + (e.x / c) as usize
+}
+
+/// The bounding box, pixels, of the points `lo..=hi` from edge `p` in the cone around its
+/// ray whose edge directions (Q14, rotated by plus and minus the half-angle) are `cone`.
+fn sector_box(p: &Edge, lo: i32, hi: i32, cone: [[i32; 2]; 2]) -> ([i32; 2], [i32; 2]) {
+    let cos_cone = cone[0][0];
+    let rot = |r: [i32; 2]| {
+        [
+            (p.ux * r[0] - p.uy * r[1]) >> Q,
+            (p.ux * r[1] + p.uy * r[0]) >> Q,
+        ]
+    };
+    let (a, b) = (rot(cone[0]), rot(cone[1]));
+    let one = 1 << Q;
+    let mut lo_b = [0i32; 2];
+    let mut hi_b = [0i32; 2];
+    for axis in 0..2 {
+        let u = [p.ux, p.uy][axis];
+        let (ea, eb) = (a[axis], b[axis]);
+        // Extremes of the direction component over the cone: at its edges, or +-1 where
+        // the cone contains the axis direction.
+        let mut mn = ea.min(eb);
+        let mut mx = ea.max(eb);
+        if u >= cos_cone {
+            mx = one;
+        }
+        if u <= -cos_cone {
+            mn = -one;
+        }
+        let c = [p.x, p.y][axis];
+        let r_mn = if mn < 0 { hi } else { lo };
+        let r_mx = if mx > 0 { hi } else { lo };
+        lo_b[axis] = c + ((r_mn * mn) >> Q) - 1;
+        hi_b[axis] = c + ((r_mx * mx + one - 1) >> Q) + 1;
+    }
+    (lo_b, hi_b)
+}
+
 /// Sets the 3x3 cells of peak `p` in its level's map to `id`.
-fn mark(maps: &mut [Vec<u16>; 3], w: usize, p: &Peak, id: u16) {
-    let l = usize::from(p.level);
-    let lw = w >> l;
-    let map = &mut maps[l];
+fn mark(map: &mut [u16], w: usize, p: &Peak, id: u16) {
     for y in p.cy - 1..=p.cy + 1 {
-        let row = y as usize * lw;
+        let row = y as usize * w;
         map[row + p.cx as usize - 1..=row + p.cx as usize + 1].fill(id);
     }
+}
+
+/// The band of chord bins `lo..=hi` of `hist` (from `min_chord`, at least 3 bins: one
+/// either side of a circle's chord; `hi <= 2 lo + 2`: axis ratio about one half or more)
+/// with the most support against the circumference `pi (lo + hi) / 2` of the ellipse it
+/// spans; returns its score and its mean chord length.
+fn best_band(hist: &[u16], min_chord: usize) -> Option<(f64, f64)> {
+    let mut best: Option<(f64, f64)> = None;
+    for lo in min_chord.saturating_sub(1).max(1)..hist.len() {
+        let (mut support, mut moment) = (0u32, 0u32);
+        for (hi, &c) in hist.iter().enumerate().skip(lo).take(lo + 3) {
+            support += u32::from(c);
+            moment += u32::from(c) * hi as u32;
+            if hi < lo + 2 {
+                continue;
+            }
+            let circ = 0.25 * PI * (lo + hi) as f64 * 2.0;
+            let s = f64::from(support);
+            if s < MIN_SUPPORT * circ || support < 5 {
+                continue;
+            }
+            let score = s / (circ + 4.0);
+            if best.is_none_or(|b| score > b.0) {
+                best = Some((score, f64::from(moment) / s));
+            }
+        }
+    }
+    best
 }
 
 /// Grey-level tests and two refinements of a circle of radius `r` around `c`; then the
