@@ -15,6 +15,7 @@ mod cli_step;
 mod cli_track;
 mod detector_accuracy;
 mod detector_degradation;
+mod detector_hough;
 mod detector_recognition;
 mod detector_robustness;
 mod detector_support;

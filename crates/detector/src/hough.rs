@@ -648,16 +648,19 @@ fn gradients(img: &GrayView<'_>, lv: &mut Level) {
         let gx = &mut lv.gx[o..o + w];
         let gy = &mut lv.gy[o..o + w];
         let mag = &mut lv.mag[o..o + w];
-        for x in 1..w - 1 {
+        let rows = r0.windows(3).zip(r1.windows(3)).zip(r2.windows(3));
+        let out = gx[1..w - 1]
+            .iter_mut()
+            .zip(gy[1..w - 1].iter_mut())
+            .zip(mag[1..w - 1].iter_mut());
+        for (((a, b), c), ((gx, gy), mag)) in rows.zip(out) {
             let p = |r: &[u8], i: usize| i32::from(r[i]);
-            let sx = (p(r0, x + 1) + 2 * p(r1, x + 1) + p(r2, x + 1))
-                - (p(r0, x - 1) + 2 * p(r1, x - 1) + p(r2, x - 1));
-            let sy = (p(r2, x - 1) + 2 * p(r2, x) + p(r2, x + 1))
-                - (p(r0, x - 1) + 2 * p(r0, x) + p(r0, x + 1));
+            let sx = (p(a, 2) + 2 * p(b, 2) + p(c, 2)) - (p(a, 0) + 2 * p(b, 0) + p(c, 0));
+            let sy = (p(c, 0) + 2 * p(c, 1) + p(c, 2)) - (p(a, 0) + 2 * p(a, 1) + p(a, 2));
             // |sx|, |sy| <= 1020: they fit i16, their sum u16.
-            gx[x] = sx as i16;
-            gy[x] = sy as i16;
-            mag[x] = (sx.unsigned_abs() + sy.unsigned_abs()) as u16;
+            *gx = sx as i16;
+            *gy = sy as i16;
+            *mag = (sx.unsigned_abs() + sy.unsigned_abs()) as u16;
         }
     }
 }
@@ -699,11 +702,30 @@ fn ray_exit(
     None
 }
 
-/// The direction bucket of a unit vector, `0..BINS`.
+/// The direction bucket of a unit vector (Q14), `0..BINS`: bucket `k` holds the angles
+/// `-180 + 22.5 k` to `-180 + 22.5 (k + 1)` degrees.
 fn direction_bin(ux: i32, uy: i32) -> u8 {
-    let a = f64::from(uy).atan2(f64::from(ux)); // -pi..=pi
-    let b = ((a + PI) / (2.0 * PI) * BINS as f64).floor() as usize;
-    b.min(BINS - 1) as u8
+    // tan(22.5 deg) ~ 106 / 256: which half of its octant the vector is in.
+    let (ax, ay) = (ux.abs(), uy.abs());
+    // Angle in 0..90 degrees of (ax, ay), in 22.5-degree steps.
+    let q = if ay * 256 < ax * 106 {
+        0
+    } else if ay < ax {
+        1
+    } else if ax * 256 >= ay * 106 {
+        2
+    } else {
+        3
+    };
+    // Unfold the quadrant: angles from 0 counterclockwise (y down is still "positive").
+    let step = match (ux >= 0, uy >= 0) {
+        (true, true) => q,
+        (false, true) => 7 - q,
+        (false, false) => 8 + q,
+        (true, false) => 15 - q,
+    };
+    // Bucket 8 starts at angle 0.
+    ((step + 8) % BINS as i32) as u8
 }
 
 /// Grid cells (of [`CELL`] pixels) across and down a level.
@@ -863,6 +885,17 @@ mod tests {
             );
         }
         assert_eq!(found.len(), discs.len(), "{found:?}");
+    }
+
+    #[test]
+    fn direction_buckets_follow_the_angle() {
+        for k in 0..720 {
+            // Half a degree apart, off the buckets' edges.
+            let a = -PI + (f64::from(k) + 0.25) * PI / 360.0;
+            let (ux, uy) = unit((1e4 * a.cos()) as i32, (1e4 * a.sin()) as i32);
+            let want = ((a + PI) / (2.0 * PI) * BINS as f64).floor() as u8;
+            assert_eq!(direction_bin(ux, uy), want, "{}", a.to_degrees());
+        }
     }
 
     #[test]

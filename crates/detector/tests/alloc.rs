@@ -168,6 +168,7 @@ fn assert_steady_state_allocates_nothing(config: DetectorConfig, name: &str) {
 /// One test (the counter is global, so two counting tests must not run at once).
 #[test]
 fn steady_state_detection_allocates_nothing() {
+    let _one_at_a_time = COUNTING.lock().unwrap_or_else(|e| e.into_inner());
     // The counter works: a Vec allocates once.
     let n = count_allocations(|| {
         let v: Vec<u8> = Vec::with_capacity(64);
@@ -196,4 +197,20 @@ fn steady_state_detection_allocates_nothing() {
 
     assert_steady_state_allocates_nothing(DetectorConfig::default(), "default");
     assert_steady_state_allocates_nothing(DetectorConfig::seed(), "seed");
+}
+
+/// Held by each counting test: the counter is one global sum over the threads that count,
+/// so two tests must not count at once.
+static COUNTING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The Hough backend too: its pyramid, gradients, edge buckets, votes and histograms are
+/// reused.
+#[test]
+fn hough_steady_state_detection_allocates_nothing() {
+    let _one_at_a_time = COUNTING.lock().unwrap_or_else(|e| e.into_inner());
+    let config = DetectorConfig {
+        backend: follower_detector::Backend::Hough,
+        ..DetectorConfig::default()
+    };
+    assert_steady_state_allocates_nothing(config, "hough");
 }
