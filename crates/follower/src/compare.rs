@@ -5,7 +5,11 @@
 //! centre is within `max(3 px, 0.25 x the true TL diameter)`; a found marker outside that is
 //! a FP and a FN; found on an absent frame is a FP; not found on an absent frame is a TN.
 //! Printed as a Markdown table: TP/TN/FP/FN, mean centre and TL-diameter error over the TPs,
-//! and the median detector time per frame (decode excluded).
+//! what the candidates are (mean per frame; how many lie on a visible truth circle, centre
+//! within `max(1.5 px, 0.15 x its diameter)`, and how many do not; how many visible circles
+//! keep at least one candidate), and the median detector time per frame (decode excluded;
+//! each frame is timed `--repeat` times and its fastest run kept, so other load on the
+//! machine counts less).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -28,12 +32,31 @@ pub struct CompareArgs {
     /// Classifier model [default: the built-in one].
     #[arg(long, value_name = "FILE")]
     pub classifier_model: Option<PathBuf>,
+    /// Times each frame is detected per configuration (its fastest time is kept).
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
 }
 
 #[derive(Deserialize)]
 struct TruthCircle {
     id: Option<String>,
+    center_px: Option<[f64; 2]>,
     diameter_px: Option<f64>,
+    #[serde(default = "yes")]
+    visible: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Whether a candidate centred on `c` lies on the truth circle `t`: centre within
+/// `max(1.5 px, 0.15 x its diameter)`.
+fn on_circle(c: [f64; 2], t: &TruthCircle) -> bool {
+    match (t.visible, t.center_px, t.diameter_px) {
+        (true, Some(tc), Some(d)) => (tc[0] - c[0]).hypot(tc[1] - c[1]) <= (0.15 * d).max(1.5),
+        _ => false,
+    }
 }
 
 #[derive(Deserialize)]
@@ -55,6 +78,12 @@ struct Score {
     center_err: Vec<f64>,
     diam_err: Vec<f64>,
     times_us: Vec<f64>,
+    /// Candidates (after the classifier, if on) over all frames.
+    candidates: usize,
+    /// Of them, on a visible truth circle.
+    true_candidates: usize,
+    /// Visible truth circles with at least one candidate on them.
+    circles_hit: usize,
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -98,8 +127,22 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         frames.push(f);
     }
     let classifier = load_classifier(args.classifier_model.as_deref())?;
-    println!("| configuration | TP | TN | FP | FN | detected | centre error px (mean) | TL diameter error px (mean abs) | median time per frame µs |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    let visible: usize = truth
+        .iter()
+        .map(|t| {
+            t.circles
+                .iter()
+                .filter(|c| c.visible && c.center_px.is_some())
+                .count()
+        })
+        .sum();
+    println!(
+        "| configuration | TP | TN | FP | FN | detected | centre error px (mean) \
+         | TL diameter error px (mean abs) | candidates per frame (mean) | true candidates \
+         | false candidates | visible circles with a candidate (of {visible}) \
+         | median time per frame µs |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (name, backend, with_classifier) in [
         ("cc", Backend::ConnectedComponents, false),
         ("cc + classifier", Backend::ConnectedComponents, true),
@@ -118,9 +161,25 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         for (t, f) in truth.iter().zip(&frames) {
             let view = GrayView::new(&f.data, f.width, f.height)
                 .map_err(|e| CliError::Runtime(e.into()))?;
-            let start = Instant::now();
-            let d = det.detect(&view);
-            s.times_us.push(start.elapsed().as_secs_f64() * 1e6);
+            let mut fastest = f64::INFINITY;
+            let mut d = None;
+            for _ in 0..args.repeat {
+                let start = Instant::now();
+                d = det.detect(&view);
+                fastest = fastest.min(start.elapsed().as_secs_f64() * 1e6);
+            }
+            s.times_us.push(fastest);
+            let cands = det.candidates();
+            s.candidates += cands.len();
+            s.true_candidates += cands
+                .iter()
+                .filter(|c| t.circles.iter().any(|tc| on_circle(c.center, tc)))
+                .count();
+            s.circles_hit += t
+                .circles
+                .iter()
+                .filter(|tc| cands.iter().any(|c| on_circle(c.center, tc)))
+                .count();
             let tl = t
                 .circles
                 .iter()
@@ -153,7 +212,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         }
         let present = truth.iter().filter(|t| t.present).count();
         println!(
-            "| {name} | {} | {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.0} |",
+            "| {name} | {} | {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.1} | {} | {} | {} | {:.0} |",
             s.tp,
             s.tn,
             s.fp,
@@ -161,6 +220,10 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             100.0 * s.tp as f64 / present.max(1) as f64,
             mean(&s.center_err),
             mean(&s.diam_err),
+            s.candidates as f64 / truth.len().max(1) as f64,
+            s.true_candidates,
+            s.candidates - s.true_candidates,
+            s.circles_hit,
             median(&mut s.times_us)
         );
     }

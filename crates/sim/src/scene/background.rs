@@ -106,6 +106,54 @@ impl Background {
     }
 }
 
+/// A round shape the clutter drew (a disc, an ellipse or one disc of a black blob): what a
+/// circle detector may rightly take for a circle. Positions are in pixels of the frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoundShape {
+    /// Centre, pixels.
+    pub center_px: [f64; 2],
+    /// Semi-axes, pixels, larger first (equal for a disc).
+    pub semi_axes_px: [f64; 2],
+    /// What it is.
+    pub kind: RoundKind,
+}
+
+/// Which kind of [`RoundShape`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RoundKind {
+    /// A single dark dot (of a dot cluster): a true disc.
+    Dot,
+    /// One disc of a black blob (overlapping discs: their union is not round).
+    BlobDisc,
+    /// A filled ellipse (a tilted disc looks like one).
+    Ellipse,
+}
+
+impl Background {
+    /// The round shapes [`Background::fill`] draws with the same `camera` and `seed` (in
+    /// drawing order; later shapes may cover them); empty but for clutter. Costs one fill.
+    pub fn round_shapes(&self, camera: &Camera, seed: u64) -> Vec<RoundShape> {
+        let mut shapes = Vec::new();
+        if let Background::Clutter { density } = self {
+            let d = if density.is_finite() {
+                density.clamp(0.0, 10.0)
+            } else {
+                1.0
+            };
+            let mut out = vec![0.0; camera.width * camera.height];
+            clutter_with(
+                camera.width,
+                camera.height,
+                d,
+                seed,
+                &mut out,
+                Some(&mut shapes),
+            );
+        }
+        shapes
+    }
+}
+
 /// Bilinear stretch of `img` over a `w` x `h` frame (pixel centres aligned at the corners'
 /// half-pixel offsets, as an image resize does).
 fn stretch(img: &GrayImage, w: usize, h: usize, out: &mut [f32]) {
@@ -277,6 +325,27 @@ fn random_dir(rng: &mut Pcg64) -> [f64; 2] {
 
 /// The procedural clutter.
 fn clutter(w: usize, h: usize, density: f64, seed: u64, out: &mut [f32]) {
+    clutter_with(w, h, density, seed, out, None);
+}
+
+/// The procedural clutter; the round shapes drawn are appended to `round` if given.
+fn clutter_with(
+    w: usize,
+    h: usize,
+    density: f64,
+    seed: u64,
+    out: &mut [f32],
+    mut round: Option<&mut Vec<RoundShape>>,
+) {
+    let mut note = |center_px: [f64; 2], a: f64, b: f64, kind: RoundKind| {
+        if let Some(r) = round.as_deref_mut() {
+            r.push(RoundShape {
+                center_px,
+                semi_axes_px: [a.max(b), a.min(b)],
+                kind,
+            });
+        }
+    };
     let mut rng = Pcg64::seed_from_u64(seed);
     let base: f64 = rng.gen_range(0.25..0.65);
     // Fractal value noise: octaves of halving cell size and falling amplitude.
@@ -342,6 +411,7 @@ fn clutter(w: usize, h: usize, density: f64, seed: u64, out: &mut [f32]) {
                 rng.gen_range(0.01..0.12) * size,
                 rng.gen_range(0.01..0.12) * size,
             ];
+            note(c, ax[0], ax[1], RoundKind::Ellipse);
             Shape::Ellipse {
                 c,
                 ax,
@@ -354,6 +424,7 @@ fn clutter(w: usize, h: usize, density: f64, seed: u64, out: &mut [f32]) {
             for _ in 0..rng.gen_range(2..6) {
                 let cc = [c[0] + rng.gen_range(-r0..r0), c[1] + rng.gen_range(-r0..r0)];
                 let r = r0 * rng.gen_range(0.4..1.0);
+                note(cc, r, r, RoundKind::BlobDisc);
                 paint(out, w, h, &Shape::Disc { c: cc, r }, value, alpha);
             }
             continue;
@@ -368,6 +439,7 @@ fn clutter(w: usize, h: usize, density: f64, seed: u64, out: &mut [f32]) {
                     c[1] + rng.gen_range(-spread..spread),
                 ];
                 let rr = r * rng.gen_range(0.6..1.4);
+                note(cc, rr, rr, RoundKind::Dot);
                 paint(out, w, h, &Shape::Disc { c: cc, r: rr }, value, 1.0);
             }
             continue;
@@ -417,6 +489,22 @@ mod tests {
         let mean = a.iter().sum::<f32>() / a.len() as f32;
         let var = a.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / a.len() as f32;
         assert!(var.sqrt() > 0.05, "std {}", var.sqrt());
+    }
+
+    #[test]
+    fn round_shapes_are_listed_without_changing_the_fill() {
+        let bg = Background::Clutter { density: 2.0 };
+        let cam = Camera::default();
+        let shapes = bg.round_shapes(&cam, 9);
+        assert!(shapes.iter().any(|s| s.kind == RoundKind::Dot));
+        assert!(shapes.iter().any(|s| s.kind == RoundKind::Ellipse));
+        assert_eq!(shapes, bg.round_shapes(&cam, 9));
+        // Listing replays the same draws: the fill is unchanged.
+        let out = filled(&bg, 9);
+        let mut plain = vec![0.0; cam.width * cam.height];
+        clutter(cam.width, cam.height, 2.0, 9, &mut plain);
+        assert_eq!(out, plain);
+        assert!(Background::Flat(0.5).round_shapes(&cam, 9).is_empty());
     }
 
     #[test]

@@ -42,7 +42,7 @@ pub mod render;
 pub mod target;
 pub mod truth;
 
-pub use background::Background;
+pub use background::{Background, RoundKind, RoundShape};
 pub use camera::Camera;
 pub use effects::{Effects, Gradient, LightSpot, MotionBlur, Shadow};
 pub use image::GrayImage;
@@ -273,6 +273,17 @@ impl Scene {
     /// The ground truth of every target (in scene order), without rendering.
     pub fn truth(&self) -> Vec<TargetTruth> {
         truth::scene_truth(self)
+    }
+
+    /// The round shapes the background draws behind the targets (clutter only; see
+    /// [`Background::round_shapes`]), in pixels of the frame: what labelling a circle
+    /// detector's candidates needs besides the targets' truth.
+    pub fn background_round_shapes(&self) -> Vec<RoundShape> {
+        if self.camera.validate().is_err() {
+            return Vec::new();
+        }
+        self.background
+            .round_shapes(&self.camera, sub_seed(self.seed, 1))
     }
 
     /// Renders the frame and its ground truth.
