@@ -2,6 +2,7 @@
 //! package) with one module per area. Each test runs the built binary on files it writes
 //! into its own temporary directory; nothing here reads the shared evaluation set.
 
+mod classifier_shipped;
 mod cli_bench;
 mod cli_calibrate;
 mod cli_config;

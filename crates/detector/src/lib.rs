@@ -159,8 +159,8 @@ impl Detector {
                 self.stats.hough = self.hough.stats();
             }
         }
-        if let Some(c) = &self.classifier {
-            self.candidates.retain(|k| c.is_circle(frame, k));
+        if let Some(c) = &mut self.classifier {
+            c.filter(frame, &mut self.candidates);
         }
         self.stats.candidates = self.candidates.len();
         self.recognizer

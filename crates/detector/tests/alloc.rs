@@ -197,3 +197,35 @@ fn steady_state_detection_allocates_nothing() {
     assert_steady_state_allocates_nothing(DetectorConfig::default(), "default");
     assert_steady_state_allocates_nothing(DetectorConfig::seed(), "seed");
 }
+
+/// With the circle classifier on (the model shipped in `config/`), steady state allocates
+/// nothing either: the feature vector, the SVM decisions and the kd-tree search use fixed
+/// arrays, and the classifier's per-candidate scratch has grown while warming up.
+#[test]
+fn steady_state_with_the_classifier_allocates_nothing() {
+    use follower_detector::classifier::{Classifier, Model};
+    let model = Model::from_bytes(include_bytes!("../../../config/circle-classifier.bin"))
+        .expect("the shipped model loads");
+    let frames = frames();
+    let mut plain = Detector::new(DetectorConfig::default()).expect("the default config");
+    let mut d = Detector::new(DetectorConfig::default()).expect("the default config");
+    d.set_classifier(Some(Classifier::new(model)));
+    let (mut without, mut warm) = ([None; 4], [None; 4]);
+    detect_all(&mut plain, &frames, &mut without);
+    let first = count_allocations(|| detect_all(&mut d, &frames, &mut warm));
+    assert!(first > 0, "no allocation counted while warming up");
+    // The classifier keeps the markers these frames hold.
+    assert_eq!(
+        warm.map(|g| g.map(|g| g.count())),
+        without.map(|g| g.map(|g| g.count()))
+    );
+    detect_all(&mut d, &frames, &mut warm);
+    let mut again = [None; 4];
+    let n = count_allocations(|| {
+        for _ in 0..3 {
+            detect_all(&mut d, &frames, &mut again);
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 3 passes with the classifier on");
+    assert_eq!(again, warm, "the answers changed");
+}

@@ -43,10 +43,24 @@ pub struct TrainArgs {
     /// Neighbours voting in the k-NN stage.
     #[arg(long, value_name = "K", default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=15))]
     pub k: u32,
+    /// Share of the validation circles the classifier must keep; the model's circle-vote
+    /// threshold is the strictest that does.
+    #[arg(long, value_name = "R", default_value_t = 0.995)]
+    pub recall: f64,
+    /// Training vectors kept per label (non-circle and each size subclass): the k-NN stage
+    /// searches them all for every candidate, so fewer is faster.
+    #[arg(long, value_name = "N", default_value_t = 120, value_parser = clap::value_parser!(u32).range(8..=100000))]
+    pub per_class: u32,
 }
 
 /// Runs `follower train`.
 pub fn run(args: &TrainArgs) -> Result<(), CliError> {
+    if !(args.recall > 0.0 && args.recall <= 1.0) {
+        return Err(CliError::usage(format!(
+            "--recall must be in (0, 1], got {}",
+            args.recall
+        )));
+    }
     #[cfg(feature = "train")]
     {
         fit::run(args)

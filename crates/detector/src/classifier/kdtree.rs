@@ -5,12 +5,21 @@
 //! `lo..hi` the median `mid = (lo + hi) / 2` is the node, `lo..mid` its lower side and
 //! `mid + 1..hi` its upper side along `dims[mid]` (the dimension of widest spread).
 
-/// The kd-tree over `n` points of dimension `dim` stored row-major elsewhere.
+/// Ranges of at most this many points are scanned, not split further.
+const LEAF: usize = 6;
+
+/// Deepest a search stack gets: the tree's depth is `log2(n / LEAF)`, under 32 for any `u32`
+/// count of points.
+const STACK: usize = 64;
+
+/// The kd-tree over `n` points of dimension `dim` (the points themselves are copied in, in
+/// tree order, so a search reads memory in order).
 #[derive(Clone, Debug, Default)]
 pub struct KdTree {
     dim: usize,
     order: Vec<u32>,
     dims: Vec<u8>,
+    points: Vec<f32>,
 }
 
 impl KdTree {
@@ -21,13 +30,23 @@ impl KdTree {
             dim,
             order: (0..n as u32).collect(),
             dims: vec![0; n],
+            points: Vec::new(),
         };
         t.split(data, 0, n);
+        t.points = t
+            .order
+            .iter()
+            .flat_map(|&i| {
+                data[i as usize * dim..(i as usize + 1) * dim]
+                    .iter()
+                    .copied()
+            })
+            .collect();
         t
     }
 
     fn split(&mut self, data: &[f32], lo: usize, hi: usize) {
-        if hi <= lo + 1 {
+        if hi <= lo + LEAF {
             return;
         }
         let dim = self.dim;
@@ -54,43 +73,72 @@ impl KdTree {
         self.split(data, mid + 1, hi);
     }
 
-    /// Fills `best` (ascending squared distance, point index) with the `best.len()` nearest
-    /// points of `data` to `q`; unused slots keep an infinite distance.
-    pub fn nearest(&self, data: &[f32], q: &[f32], best: &mut [(f32, u32)]) {
-        best.fill((f32::INFINITY, 0));
-        if best.is_empty() || q.len() != self.dim {
-            return;
-        }
-        self.search(data, q, 0, self.order.len(), best);
-    }
-
-    fn search(&self, data: &[f32], q: &[f32], lo: usize, hi: usize, best: &mut [(f32, u32)]) {
-        if hi <= lo {
-            return;
-        }
-        let mid = (lo + hi) / 2;
-        let i = self.order[mid] as usize;
-        let p = &data[i * self.dim..(i + 1) * self.dim];
-        let d2: f32 = p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum();
+    /// Offers point `j` (tree order) at squared distance `d2` to the sorted `best`.
+    #[inline]
+    fn offer(&self, j: usize, d2: f32, best: &mut [(f32, u32)]) {
         let k = best.len();
         if d2 < best[k - 1].0 {
-            let mut j = k - 1;
-            while j > 0 && best[j - 1].0 > d2 {
-                best[j] = best[j - 1];
-                j -= 1;
+            let mut s = k - 1;
+            while s > 0 && best[s - 1].0 > d2 {
+                best[s] = best[s - 1];
+                s -= 1;
             }
-            best[j] = (d2, i as u32);
+            best[s] = (d2, self.order[j]);
         }
-        let d = usize::from(self.dims[mid]);
-        let diff = q[d] - p[d];
-        let (near, far) = if diff < 0.0 {
-            ((lo, mid), (mid + 1, hi))
-        } else {
-            ((mid + 1, hi), (lo, mid))
-        };
-        self.search(data, q, near.0, near.1, best);
-        if diff * diff < best[k - 1].0 {
-            self.search(data, q, far.0, far.1, best);
+    }
+
+    #[inline]
+    fn dist2(&self, j: usize, q: &[f32]) -> f32 {
+        let p = &self.points[j * self.dim..(j + 1) * self.dim];
+        p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum()
+    }
+
+    /// Fills `best` (ascending squared distance, point index) with the `best.len()` nearest
+    /// points to `q` (indices into the points the tree was built from); unused slots keep an
+    /// infinite distance. Allocates nothing.
+    pub fn nearest(&self, q: &[f32], best: &mut [(f32, u32)]) {
+        best.fill((f32::INFINITY, 0));
+        if best.is_empty() || q.len() != self.dim || self.order.is_empty() {
+            return;
+        }
+        let k = best.len();
+        // Ranges still to search, each with the squared distance of its splitting plane
+        // from `q` (a lower bound for every point in it, along one axis).
+        let mut stack = [(0u32, 0u32, 0.0f32); STACK];
+        stack[0] = (0, self.order.len() as u32, 0.0);
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (lo, hi, bound) = stack[top];
+            let (lo, hi) = (lo as usize, hi as usize);
+            if hi <= lo || bound >= best[k - 1].0 {
+                continue;
+            }
+            if hi <= lo + LEAF {
+                for j in lo..hi {
+                    let d2 = self.dist2(j, q);
+                    self.offer(j, d2, best);
+                }
+                continue;
+            }
+            let mid = (lo + hi) / 2;
+            let d2 = self.dist2(mid, q);
+            self.offer(mid, d2, best);
+            let d = usize::from(self.dims[mid]);
+            let diff = q[d] - self.points[mid * self.dim + d];
+            let (near, far) = if diff < 0.0 {
+                ((lo, mid), (mid + 1, hi))
+            } else {
+                ((mid + 1, hi), (lo, mid))
+            };
+            // Far side first on the stack, so the near side is searched first.
+            if top + 2 > STACK {
+                // Cannot happen for trees of u32 size (depth < 32); search no further.
+                continue;
+            }
+            stack[top] = (far.0 as u32, far.1 as u32, diff * diff);
+            stack[top + 1] = (near.0 as u32, near.1 as u32, 0.0);
+            top += 2;
         }
     }
 }
@@ -114,7 +162,7 @@ mod tests {
         for _ in 0..50 {
             let q: Vec<f32> = (0..dim).map(|_| rnd()).collect();
             let mut best = [(0.0, 0); 7];
-            tree.nearest(&data, &q, &mut best);
+            tree.nearest(&q, &mut best);
             let mut all: Vec<(f32, u32)> = (0..2000)
                 .map(|i| {
                     let p = &data[i * dim..(i + 1) * dim];

@@ -2,8 +2,10 @@
 //! resampled to [`PATCH`] x [`PATCH`] through the candidate's own ellipse (so a tilted circle
 //! looks round) and normalised to zero mean and unit variance, plus three shape numbers, is
 //! the feature vector; `t` linear SVMs (one per circle-size subclass and one for non-circles)
-//! map it to a vector of `t` decision values; the majority of its `k` nearest neighbours among
-//! the training set's vectors (a kd-tree, [`kdtree`]) says circle or not.
+//! map it to a vector of `t` decision values; among its `k` nearest neighbours in the training
+//! set's vectors (a kd-tree, [`kdtree`]), at least the model's `min_votes` circles make it a
+//! circle (a majority in the thesis; `follower train` picks the count that keeps 99.5% of
+//! its validation circles, so the stage drops non-circles without dropping real ones).
 //!
 //! Inference only: `follower train` fits the model and writes it ([`model`]). Classifying a
 //! candidate allocates nothing (fixed-size arrays); the model is loaded once.
@@ -16,7 +18,7 @@ use crate::GrayView;
 pub use model::{Model, ModelError};
 
 /// Side of the resampled patch, samples.
-pub const PATCH: usize = 9;
+pub const PATCH: usize = 7;
 /// Length of a feature vector: the patch, then the axis ratio, the relative contrast and
 /// the log2 of the diameter over 64.
 pub const FEATURES: usize = PATCH * PATCH + 3;
@@ -28,36 +30,63 @@ pub const MAX_SVMS: usize = 8;
 pub const MAX_K: usize = 15;
 
 /// The feature vector of candidate `c` in `img`, or `None` when its patch leaves the image.
+///
+/// The patch is the image of a square under an affine map, so it lies inside the image when
+/// its four corners do; the samples are then read without further checks, in `f32`, on the
+/// grid's rows and columns stepped from one corner (measured: `benches/classifier.rs`).
 pub fn features(img: &GrayView<'_>, c: &Candidate, out: &mut [f32; FEATURES]) -> Option<()> {
     let (a, b) = (0.5 * c.major * PATCH_SCALE, 0.5 * c.minor * PATCH_SCALE);
-    if !(a.is_finite() && b.is_finite() && b > 0.0) {
+    if !(a.is_finite() && b.is_finite() && b > 0.0 && c.center.iter().all(|v| v.is_finite())) {
         return None;
     }
-    let (u, v) = (
-        [c.angle.cos(), c.angle.sin()],
-        [-c.angle.sin(), c.angle.cos()],
-    );
+    let (sn, cs) = c.angle.sin_cos();
+    let (u, v) = ([a * cs, a * sn], [-b * sn, b * cs]);
+    let (w, h) = (img.width(), img.height());
+    if w < 2 || h < 2 {
+        return None;
+    }
+    let (wmax, hmax) = ((w - 1) as f64, (h - 1) as f64);
+    for (s, t) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+        let (x, y) = (
+            c.center[0] + s * u[0] + t * v[0],
+            c.center[1] + s * u[1] + t * v[1],
+        );
+        if !(x >= 0.0 && y >= 0.0 && x < wmax && y < hmax) {
+            return None;
+        }
+    }
     let step = 2.0 / (PATCH - 1) as f64;
-    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    let origin = [
+        (c.center[0] - u[0] - v[0]) as f32,
+        (c.center[1] - u[1] - v[1]) as f32,
+    ];
+    let di = [(step * u[0]) as f32, (step * u[1]) as f32];
+    let dj = [(step * v[0]) as f32, (step * v[1]) as f32];
+    let (xlast, ylast) = (w - 2, h - 2);
+    let (mut sum, mut sum2) = (0.0f32, 0.0f32);
     for j in 0..PATCH {
-        let t = -1.0 + step * j as f64;
-        for i in 0..PATCH {
-            let s = -1.0 + step * i as f64;
-            let (x, y) = (
-                c.center[0] + s * a * u[0] + t * b * v[0],
-                c.center[1] + s * a * u[1] + t * b * v[1],
-            );
-            let p = img.sample(x, y)?;
-            out[j * PATCH + i] = p as f32;
+        let (jf, row) = (j as f32, &mut out[j * PATCH..(j + 1) * PATCH]);
+        let rx = origin[0] + jf * dj[0];
+        let ry = origin[1] + jf * dj[1];
+        for (i, o) in row.iter_mut().enumerate() {
+            let (x, y) = (rx + i as f32 * di[0], ry + i as f32 * di[1]);
+            // Inside by the corner test; the clamps only guard against rounding.
+            let (x0, y0) = ((x as usize).min(xlast), (y as usize).min(ylast));
+            let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+            let (r0, r1) = (&img.row(y0)[x0..x0 + 2], &img.row(y0 + 1)[x0..x0 + 2]);
+            let top = f32::from(r0[0]) + fx * (f32::from(r0[1]) - f32::from(r0[0]));
+            let bot = f32::from(r1[0]) + fx * (f32::from(r1[1]) - f32::from(r1[0]));
+            let p = top + fy * (bot - top);
+            *o = p;
             sum += p;
             sum2 += p * p;
         }
     }
-    let n = (PATCH * PATCH) as f64;
+    let n = (PATCH * PATCH) as f32;
     let mean = sum / n;
-    let sd = (sum2 / n - mean * mean).max(0.0).sqrt().max(1.0);
+    let inv_sd = 1.0 / (sum2 / n - mean * mean).max(0.0).sqrt().max(1.0);
     for f in out.iter_mut().take(PATCH * PATCH) {
-        *f = ((f64::from(*f) - mean) / sd) as f32;
+        *f = (*f - mean) * inv_sd;
     }
     let rel = if c.paper > 0.0 {
         (c.paper - c.ink) / c.paper
@@ -70,18 +99,34 @@ pub fn features(img: &GrayView<'_>, c: &Candidate, out: &mut [f32; FEATURES]) ->
     Some(())
 }
 
+/// A candidate has a possible partner when another candidate lies within this many times
+/// the larger of their diameters. The marker's farthest pair (TR-BL) is 2.26 large
+/// diameters apart face-on; a 60 degree tilt stretches that by up to 1.41 and perspective a
+/// little more.
+pub const PARTNER_DISTANCE: f64 = 4.0;
+
+/// ... and the smaller diameter is at least this share of the larger (the marker's extreme
+/// is BR/TL, 0.5; tilt, blur and perspective move measured ratios).
+pub const PARTNER_RATIO: f64 = 0.3;
+
 /// A loaded classifier: the model with its kd-tree built.
 #[derive(Clone, Debug)]
 pub struct Classifier {
     model: Model,
     tree: kdtree::KdTree,
+    /// Scratch: the verdict per candidate of the last [`Classifier::filter`].
+    keep: Vec<bool>,
 }
 
 impl Classifier {
     /// Builds the kd-tree of `model`'s training vectors.
     pub fn new(model: Model) -> Self {
         let tree = kdtree::KdTree::build(&model.vectors, model.svms);
-        Self { model, tree }
+        Self {
+            model,
+            tree,
+            keep: Vec::new(),
+        }
     }
 
     /// The model.
@@ -102,19 +147,56 @@ impl Classifier {
         }
     }
 
-    /// Circle or not, by the k nearest training vectors to the decisions of `f`.
+    /// Circle or not, by the k nearest training vectors to the decisions of `f`: at least
+    /// the model's `min_votes` of them are circles.
     pub fn classify_features(&self, f: &[f32; FEATURES]) -> bool {
+        self.circle_votes(f) >= self.model.min_votes
+    }
+
+    /// How many of the `k` nearest training vectors to the decisions of `f` are circles
+    /// (`follower train` chooses the model's `min_votes` from these counts).
+    pub fn circle_votes(&self, f: &[f32; FEATURES]) -> usize {
         let mut d = [0.0f32; MAX_SVMS];
         self.decisions(f, &mut d);
         let mut best = [(f32::INFINITY, 0u32); MAX_K];
         let k = self.model.k.min(MAX_K);
-        self.tree
-            .nearest(&self.model.vectors, &d[..self.model.svms], &mut best[..k]);
-        let votes = best[..k]
+        self.tree.nearest(&d[..self.model.svms], &mut best[..k]);
+        best[..k]
             .iter()
             .filter(|(dist, i)| dist.is_finite() && self.model.labels[*i as usize] != 0)
-            .count();
-        2 * votes > k
+            .count()
+    }
+
+    /// The classifier stage of the detector: removes from `candidates` those it judges
+    /// non-circles. Only candidates that could be part of a marker are judged, those with a
+    /// possible partner ([`PARTNER_DISTANCE`], [`PARTNER_RATIO`]); the others are left as
+    /// they are, since recognition (which starts from pairs, and takes a third or fourth
+    /// circle only near the pair's) cannot use them either way. Judging them would cost
+    /// time and change no detection. Allocates nothing once its scratch has grown to the
+    /// most candidates seen.
+    pub fn filter(&mut self, img: &GrayView<'_>, candidates: &mut Vec<Candidate>) {
+        let n = candidates.len();
+        self.keep.clear();
+        self.keep.resize(n, true);
+        for i in 0..n {
+            let a = &candidates[i];
+            let da = a.diameter();
+            let paired = candidates.iter().enumerate().any(|(j, b)| {
+                let db = b.diameter();
+                let (lo, hi) = (da.min(db), da.max(db));
+                let (dx, dy) = (a.center[0] - b.center[0], a.center[1] - b.center[1]);
+                let reach = PARTNER_DISTANCE * hi;
+                j != i && lo >= PARTNER_RATIO * hi && dx * dx + dy * dy <= reach * reach
+            });
+            if paired {
+                self.keep[i] = self.is_circle(img, a);
+            }
+        }
+        let mut i = 0;
+        candidates.retain(|_| {
+            i += 1;
+            self.keep[i - 1]
+        });
     }
 
     /// Whether candidate `c` of `img` is a circle; a candidate whose patch leaves the image

@@ -2,7 +2,8 @@
 //!
 //! Layout, little-endian: the magic `FLWCIRC\0` (8 bytes); `u32` format version
 //! ([`MODEL_VERSION`]); `u32` feature length (must be [`FEATURES`]); `u32` number of SVMs
-//! `t`; `u32` number of training vectors `n`; `u32` neighbours `k`; then `t * (FEATURES + 1)`
+//! `t`; `u32` number of training vectors `n`; `u32` neighbours `k`; `u32` circle votes
+//! needed `v` (1..=k, the operating point `follower train` chose); then `t * (FEATURES + 1)`
 //! `f32` SVM weights (each SVM's weights then its bias), `n * t` `f32` training vectors, and
 //! `n` label bytes (0: non-circle, 1..: circle-size subclass).
 
@@ -10,8 +11,10 @@ use thiserror::Error;
 
 use super::{FEATURES, MAX_K, MAX_SVMS};
 
-/// The model format version this build reads and writes.
-pub const MODEL_VERSION: u32 = 1;
+/// The model format version this build reads and writes (2: the circle-vote threshold).
+pub const MODEL_VERSION: u32 = 2;
+/// Bytes of the header.
+const HEADER: usize = 32;
 /// The file's first bytes.
 pub const MAGIC: &[u8; 8] = b"FLWCIRC\0";
 
@@ -59,6 +62,9 @@ pub struct Model {
     pub svms: usize,
     /// Neighbours voting.
     pub k: usize,
+    /// Circle votes among the `k` that make a circle (1..=k): below a majority keeps more
+    /// true circles; `follower train` picks it for its validation recall target.
+    pub min_votes: usize,
     /// `svms * (FEATURES + 1)` weights: each SVM's weights, then its bias.
     pub weights: Vec<f32>,
     /// `n * svms` decision vectors of the training set.
@@ -80,6 +86,9 @@ impl Model {
         }
         if !(1..=MAX_K).contains(&self.k) {
             return Err(field("k", self.k, "1..=15"));
+        }
+        if !(1..=self.k).contains(&self.min_votes) {
+            return Err(field("min_votes", self.min_votes, "1..=k"));
         }
         if self.weights.len() != self.svms * (FEATURES + 1) {
             return Err(field(
@@ -108,7 +117,7 @@ impl Model {
 
     /// The file's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(28 + 4 * (self.weights.len() + self.vectors.len()));
+        let mut out = Vec::with_capacity(HEADER + 4 * (self.weights.len() + self.vectors.len()));
         out.extend_from_slice(MAGIC);
         for v in [
             MODEL_VERSION,
@@ -116,6 +125,7 @@ impl Model {
             self.svms as u32,
             self.labels.len() as u32,
             self.k as u32,
+            self.min_votes as u32,
         ] {
             out.extend_from_slice(&v.to_le_bytes());
         }
@@ -156,10 +166,11 @@ impl Model {
                 expected: "the feature length of this build",
             });
         }
-        let (svms, n, k) = (
+        let (svms, n, k, min_votes) = (
             u32_at(16)? as usize,
             u32_at(20)? as usize,
             u32_at(24)? as usize,
+            u32_at(28)? as usize,
         );
         if !(1..=MAX_SVMS).contains(&svms) {
             return Err(ModelError::Field {
@@ -174,7 +185,15 @@ impl Model {
             value: n as u64,
             expected: "a size that fits in memory",
         })?;
-        let needed = 28 + 4 * (nw + nv) + n;
+        let needed = nw
+            .checked_add(nv)
+            .and_then(|f| f.checked_mul(4))
+            .and_then(|b| b.checked_add(HEADER + n))
+            .ok_or(ModelError::Field {
+                field: "vectors",
+                value: n as u64,
+                expected: "a size that fits in memory",
+            })?;
         if bytes.len() < needed {
             return Err(ModelError::Truncated {
                 needed,
@@ -190,9 +209,10 @@ impl Model {
         let model = Model {
             svms,
             k,
-            weights: floats(28, nw),
-            vectors: floats(28 + 4 * nw, nv),
-            labels: bytes[28 + 4 * (nw + nv)..needed].to_vec(),
+            min_votes,
+            weights: floats(HEADER, nw),
+            vectors: floats(HEADER + 4 * nw, nv),
+            labels: bytes[HEADER + 4 * (nw + nv)..needed].to_vec(),
         };
         model.validate()?;
         Ok(model)
@@ -207,6 +227,7 @@ mod tests {
         Model {
             svms: 2,
             k: 3,
+            min_votes: 2,
             weights: (0..2 * (FEATURES + 1)).map(|i| i as f32 * 0.01).collect(),
             vectors: vec![0.0, 1.0, 2.0, 3.0, -1.0, 0.5],
             labels: vec![0, 1, 2],
@@ -220,11 +241,11 @@ mod tests {
         assert_eq!(Model::from_bytes(&bytes).unwrap(), m);
         assert_eq!(Model::from_bytes(b"nonsense"), Err(ModelError::BadMagic));
         let mut v2 = bytes.clone();
-        v2[8] = 2;
+        v2[8] = 1;
         assert_eq!(
             Model::from_bytes(&v2),
             Err(ModelError::Version {
-                found: 2,
+                found: 1,
                 supported: MODEL_VERSION
             })
         );
@@ -238,8 +259,17 @@ mod tests {
             Model::from_bytes(&bad_k),
             Err(ModelError::Field { field: "k", .. })
         ));
+        let mut bad_votes = bytes.clone();
+        bad_votes[28] = 4;
+        assert!(matches!(
+            Model::from_bytes(&bad_votes),
+            Err(ModelError::Field {
+                field: "min_votes",
+                ..
+            })
+        ));
         let mut nan = bytes;
-        nan[28..32].copy_from_slice(&f32::NAN.to_le_bytes());
+        nan[HEADER..HEADER + 4].copy_from_slice(&f32::NAN.to_le_bytes());
         assert_eq!(Model::from_bytes(&nan), Err(ModelError::NonFinite));
     }
 }

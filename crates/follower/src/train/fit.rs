@@ -3,7 +3,9 @@
 use anyhow::Context;
 use follower_detector::classifier::{features, Classifier, Model, FEATURES, MAX_SVMS};
 use follower_detector::{Backend, Detector, DetectorConfig};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_sim::{
+    Background, Effects, MarkerPose, PlacedTarget, RoundKind, RoundShape, Scene, Target,
+};
 use linfa::prelude::*;
 use linfa_svm::Svm;
 use ndarray::{Array1, Array2};
@@ -24,8 +26,95 @@ fn subclass(d: f64) -> u8 {
     1 + SUBCLASS_BOUNDS.iter().filter(|&&b| d >= b).count() as u8
 }
 
+/// A random room (clutter, lighting, camera degradations) and a marker placed in it: the
+/// ranges cover what the product meets (tilts to 60 degrees, motion blur to 15 px, defocus,
+/// noise, exposure and contrast changes, grey paper, light spots).
+fn random_scene(rng: &mut rand_pcg::Pcg64, seed: u64) -> (Scene, PlacedTarget) {
+    let pose = MarkerPose::at(
+        rng.gen_range(0.3..3.0),
+        rng.gen_range(-22.0..22.0),
+        rng.gen_range(-14.0..14.0),
+    )
+    .yaw(rng.gen_range(-55.0..55.0))
+    .pitch(rng.gen_range(-45.0..45.0))
+    .roll(rng.gen_range(-180.0..180.0));
+    let mut effects = Effects::none()
+        .noise(rng.gen_range(0.0..5.0))
+        .shot_noise(rng.gen_range(0.0..0.35))
+        .vignetting(rng.gen_range(0.0..0.6))
+        .gain(rng.gen_range(0.35..2.5))
+        .contrast(rng.gen_range(0.55..1.25))
+        .offset(rng.gen_range(-23.0..21.0));
+    if rng.gen_bool(0.4) {
+        effects = effects.motion_blur(rng.gen_range(0.0..15.0), rng.gen_range(0.0..180.0));
+    }
+    if rng.gen_bool(0.3) {
+        effects = effects.defocus(rng.gen_range(0.0..3.5));
+    }
+    if rng.gen_bool(0.5) {
+        effects = effects.sharpen(rng.gen_range(0.0..0.9));
+    }
+    if rng.gen_bool(0.4) {
+        effects = effects.gradient(rng.gen_range(0.0..0.8), rng.gen_range(0.0..360.0));
+    }
+    if rng.gen_bool(0.3) {
+        effects = effects.spot(
+            [rng.gen_range(0.0..640.0), rng.gen_range(0.0..480.0)],
+            rng.gen_range(30.0..200.0),
+            rng.gen_range(-0.6..0.7),
+        );
+    }
+    let paper = rng.gen_range(0.52..0.93);
+    let ink = paper * rng.gen_range(0.03..0.12);
+    let room = Scene::default()
+        .with_background(Background::Clutter {
+            density: rng.gen_range(0.3..3.0),
+        })
+        .with_effects(effects)
+        .with_seed(seed);
+    let target = PlacedTarget::new(
+        Target::marker()
+            .with_margin(rng.gen_range(0.0..1.5))
+            .with_paper(paper)
+            .with_ink(ink),
+        pose,
+        0.096 / 8.0,
+    );
+    (room, target)
+}
+
+/// Whether a candidate centred on `c` lies on a circle of centre `tc`, diameter `d`.
+fn on(c: [f64; 2], tc: [f64; 2], d: f64) -> bool {
+    (tc[0] - c[0]).hypot(tc[1] - c[1]) <= 1.5f64.max(0.15 * d)
+}
+
+/// The label of a candidate at `c` of a marker-free render whose clutter drew `round`:
+/// on a single dark dot, a circle of the dot's size subclass; within the larger semi-axis
+/// of any other round shape's centre (an ellipse, a disc of a black blob), `None` (left out: it may or may not look round);
+/// anything else is a non-circle (rectangle corners, ring and line pieces, texture).
+fn clutter_label(c: [f64; 2], round: &[RoundShape]) -> Option<u8> {
+    let mut label = Some(0);
+    for r in round {
+        let a = r.semi_axes_px[0];
+        let d = (r.center_px[0] - c[0]).hypot(r.center_px[1] - c[1]);
+        match r.kind {
+            RoundKind::Dot if on(c, r.center_px, 2.0 * a) => {
+                // A later shape may have covered part of it: only a clean hit counts.
+                if label == Some(0) {
+                    label = Some(subclass(2.0 * a));
+                }
+            }
+            _ if d <= a.max(2.0) => return None,
+            _ => {}
+        }
+    }
+    label
+}
+
 /// Renders `n` scenes with the marker and `n` without from `seed`, and labels the candidates
-/// of both backends.
+/// of both backends: on a visible marker circle, its size subclass; in the marker-free
+/// render, by [`clutter_label`] (candidates of the marked render off the marker are left
+/// out: the marker-free twin holds the same clutter).
 fn harvest(n: u32, seed: u64) -> Result<Vec<Sample>, CliError> {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     let mut dets = Vec::new();
@@ -40,32 +129,10 @@ fn harvest(n: u32, seed: u64) -> Result<Vec<Sample>, CliError> {
     }
     let mut out = Vec::new();
     for i in 0..n {
-        let pose = MarkerPose::at(
-            rng.gen_range(0.4..2.5),
-            rng.gen_range(-20.0..20.0),
-            rng.gen_range(-10.0..10.0),
-        )
-        .yaw(rng.gen_range(-50.0..50.0))
-        .pitch(rng.gen_range(-25.0..25.0))
-        .roll(rng.gen_range(-30.0..30.0));
-        let mut effects = Effects::typical();
-        if rng.gen_bool(0.3) {
-            effects = effects.motion_blur(rng.gen_range(0.0..6.0), rng.gen_range(0.0..180.0));
-        }
-        let room = Scene::default()
-            .with_background(Background::Clutter {
-                density: rng.gen_range(0.5..1.5),
-            })
-            .with_effects(effects)
-            .with_seed(seed.wrapping_mul(1000).wrapping_add(u64::from(i)));
-        let with = room
-            .clone()
-            .with_target(PlacedTarget::new(
-                Target::marker().with_margin(rng.gen_range(0.0..1.5)),
-                pose,
-                0.096 / 8.0,
-            ))
-            .render();
+        let (room, target) =
+            random_scene(&mut rng, seed.wrapping_mul(1000).wrapping_add(u64::from(i)));
+        let round = room.background_round_shapes();
+        let with = room.clone().with_target(target).render();
         let without = room.render();
         for det in &mut dets {
             for (frame, marked) in [(&with, true), (&without, false)] {
@@ -77,19 +144,20 @@ fn harvest(n: u32, seed: u64) -> Result<Vec<Sample>, CliError> {
                         continue;
                     }
                     let label = if marked {
-                        let on = frame.truth.first().and_then(|t| {
-                            t.circles.iter().find(|tc| {
-                                (tc.center_px[0] - c.center[0]).hypot(tc.center_px[1] - c.center[1])
-                                    <= 1.5f64.max(0.15 * tc.diameter_px)
-                            })
+                        let hit = frame.marker().and_then(|t| {
+                            t.circles
+                                .iter()
+                                .find(|tc| tc.visible && on(c.center, tc.center_px, tc.diameter_px))
                         });
-                        match on {
+                        match hit {
                             Some(tc) => subclass(tc.diameter_px),
-                            // Clutter of a marked render: left out (it may hold real discs).
                             None => continue,
                         }
                     } else {
-                        0
+                        match clutter_label(c.center, &round) {
+                            Some(l) => l,
+                            None => continue,
+                        }
                     };
                     out.push(Sample { f, label });
                 }
@@ -154,7 +222,8 @@ fn balance(samples: Vec<Sample>, per_class: usize) -> Vec<Sample> {
 
 /// Runs `follower train`.
 pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
-    let train = balance(harvest(args.scenes, args.seed)?, 600);
+    let started = std::time::Instant::now();
+    let train = balance(harvest(args.scenes, args.seed)?, args.per_class as usize);
     let valid = harvest(args.scenes / 2, args.seed.wrapping_add(1))?;
     // Labels 0 (non-circle) and 1..=4 (size subclasses): one SVM each.
     let classes = SUBCLASS_BOUNDS.len() as u8 + 2;
@@ -178,15 +247,37 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
                 .collect::<Vec<_>>()
         })
         .collect();
-    let model = Model {
+    let k = args.k as usize;
+    let mut model = Model {
         svms,
-        k: args.k as usize,
+        k,
+        min_votes: k / 2 + 1,
         weights: weights.clone(),
         vectors,
         labels: train.iter().map(|s| s.label).collect(),
     };
     model.validate().map_err(|e| CliError::Runtime(e.into()))?;
+    // The operating point: the most circle votes that still keep `--recall` of the
+    // validation circles (the stage must not cost true detections).
+    let probe = Classifier::new(model.clone());
+    let mut hist = vec![0usize; k + 1];
+    for s in valid.iter().filter(|s| s.label != 0) {
+        hist[probe.circle_votes(&s.f)] += 1;
+    }
+    let circles: usize = hist.iter().sum();
+    model.min_votes = (1..=k)
+        .rev()
+        .find(|&v| hist[v..].iter().sum::<usize>() as f64 >= args.recall * circles as f64)
+        .unwrap_or(1);
     let classifier = Classifier::new(model.clone());
+    let recall = |set: &[Sample], circle: bool| {
+        let of: Vec<&Sample> = set.iter().filter(|s| (s.label != 0) == circle).collect();
+        let right = of
+            .iter()
+            .filter(|s| classifier.classify_features(&s.f) == circle)
+            .count();
+        100.0 * right as f64 / of.len().max(1) as f64
+    };
     let accuracy = |set: &[Sample]| {
         let (mut knn, mut one, mut vote) = (0usize, 0usize, 0usize);
         for s in set {
@@ -209,9 +300,24 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
     let (vk, vo, vv) = accuracy(&valid);
     println!("| method | training accuracy | validation accuracy |");
     println!("|---|---|---|");
-    println!("| {svms} SVMs + {}-NN | {tk:.1}% | {vk:.1}% |", args.k);
+    println!(
+        "| {svms} SVMs + {k}-NN (circle if >= {} of {k} votes) | {tk:.1}% | {vk:.1}% |",
+        model.min_votes
+    );
     println!("| one combined SVM | {to:.1}% | {vo:.1}% |");
     println!("| SVM voting | {tv:.1}% | {vv:.1}% |");
+    println!();
+    println!(
+        "SVM + k-NN at the operating point: circles kept {:.1}% (training) / {:.1}% \
+         (validation), non-circles removed {:.1}% / {:.1}%; model: {} training vectors, \
+         trained in {:.0} s",
+        recall(&train, true),
+        recall(&valid, true),
+        recall(&train, false),
+        recall(&valid, false),
+        model.labels.len(),
+        started.elapsed().as_secs_f64()
+    );
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating {}", dir.display()))
