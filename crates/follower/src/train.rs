@@ -1,15 +1,25 @@
 //! `follower train`: fits the SVM + k-NN circle classifier on candidates harvested from the
 //! scene renderer and writes the model file (`follower_detector::classifier::model`).
 //!
-//! Positives are the candidates (of both backends) that lie on a circle of a rendered marker,
-//! labelled by size subclass (diameter under 10, 10 to 20, 20 to 35, 35 px and over);
-//! negatives are every candidate of marker-free renders of the same rooms. One linear SVM
-//! per subclass and one for non-circles (one-vs-rest, linfa-svm with a linear kernel; the
-//! weights are read back as the decision function's gradient) give the decision vectors the
-//! k-NN votes on. Validation uses renders of other seeds. Printed: training and validation
-//! accuracy of SVM + k-NN, of one combined circle / non-circle SVM, and of SVM voting (the
-//! largest decision wins), as the thesis' Table 2.2.
-
+//! Positives are the candidates (of both backends) that lie on a visible circle of a rendered
+//! marker, and those of marker-free renders that lie on a single dark dot the clutter drew
+//! (`follower_sim::Scene::background_round_shapes`), labelled by size subclass (diameter
+//! under 10, 10 to 20, 20 to 35, 35 px and over). Negatives are the other candidates of the
+//! marker-free renders; candidates near the centre of a clutter ellipse or of a disc of a
+//! black blob are left out (they may rightly look round). The renders vary pose (tilt to 60
+//! degrees, any roll), clutter density, paper and ink, noise, gain, contrast, offset,
+//! vignetting, sharpening, motion blur to 15 px, defocus, gradients and light spots. At most
+//! `--per-class` samples of each label are kept (the k-NN stage searches them all). One
+//! linear SVM per subclass and one for non-circles (one-vs-rest, linfa-svm with a linear
+//! kernel; the weights are read back as the decision function's gradient) give the decision
+//! vectors the k-NN votes on. Validation uses renders of the next seed; on them the
+//! operating point is chosen: the most circle votes of `k` that still keep `--recall` of
+//! the validation circles (or one vote, if none does), stored in the model. Printed:
+//! training and validation accuracy of SVM + k-NN, of one combined circle / non-circle SVM,
+//! and of SVM voting (the largest decision wins), as the thesis' Table 2.2, then the share
+//! of circles kept and non-circles removed, and the training time. Deterministic: the same
+//! arguments write the same bytes (the shipped model: the defaults, about 40 to 80 s on 2
+//! shared cores).
 //!
 //! Training needs linfa-svm, which is heavy to build; it is behind the `train` feature, so the
 //! daemon and the test builds do not carry it: `cargo run --release -p follower --features

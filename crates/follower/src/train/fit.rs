@@ -100,9 +100,7 @@ fn clutter_label(c: [f64; 2], round: &[RoundShape]) -> Option<u8> {
         match r.kind {
             RoundKind::Dot if on(c, r.center_px, 2.0 * a) => {
                 // A later shape may have covered part of it: only a clean hit counts.
-                if label == Some(0) {
-                    label = Some(subclass(2.0 * a));
-                }
+                label = label.map(|l| if l == 0 { subclass(2.0 * a) } else { l });
             }
             _ if d <= a.max(2.0) => return None,
             _ => {}
