@@ -1,10 +1,11 @@
 //! The circle classifier shipped in `config/circle-classifier.bin` on rendered frames: it
 //! keeps the marker's circles (every detection survives with the classifier on, with the
-//! same circles) and removes false candidates from cluttered marker-free renders, judged
-//! by the renderer's truth (the marker's circles, and the round shapes the clutter drew).
+//! same circles, and recognition had it judge candidates) and removes false candidates
+//! from cluttered marker-free renders, judged by the renderer's truth (the marker's
+//! circles, and the round shapes the clutter drew).
 
 use follower_detector::classifier::{Classifier, Model};
-use follower_detector::{Detector, DetectorConfig};
+use follower_detector::{Detector, DetectorConfig, Role};
 use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 fn shipped() -> Classifier {
@@ -51,19 +52,31 @@ fn the_shipped_model_keeps_the_markers_circles() {
         let a = plain.detect(&view).expect("found without the classifier");
         let b = with.detect(&view);
         assert_eq!(b.map(|b| b.count()), Some(a.count()), "scene {i}: {b:?}");
-        // Every visible marker circle that had a candidate still has one.
+        let b = b.expect("found with the classifier");
+        // The same circles, and recognition asked the classifier about the ones it used.
+        for role in Role::ALL {
+            let (ca, cb) = (a.circle(role), b.circle(role));
+            assert_eq!(ca.is_some(), cb.is_some(), "scene {i}: {role:?}");
+            if let (Some(ca), Some(cb)) = (ca, cb) {
+                let d = (ca.center[0] - cb.center[0]).hypot(ca.center[1] - cb.center[1]);
+                assert!(d < 1e-9, "scene {i}: {role:?} moved {d} px");
+            }
+        }
+        assert_eq!(with.candidates(), plain.candidates(), "scene {i}");
+        assert!(with.stats().judged >= 2, "scene {i}: {:?}", with.stats());
+        assert!(plain.verdicts().iter().all(Option::is_none));
+        // No visible marker circle's candidate was judged a non-circle.
         let truth = r.marker().expect("a marker");
         for tc in truth.circles.iter().filter(|c| c.visible) {
-            let on = |det: &Detector| {
-                det.candidates().iter().any(|c| {
-                    (c.center[0] - tc.center_px[0]).hypot(c.center[1] - tc.center_px[1])
-                        <= (0.15 * tc.diameter_px).max(1.5)
-                })
-            };
-            plain.detect(&view);
-            let before = on(&plain);
-            with.detect(&view);
-            assert!(!before || on(&with), "scene {i}: circle {:?} lost", tc.role);
+            for (c, v) in with.candidates().iter().zip(with.verdicts()) {
+                let on = (c.center[0] - tc.center_px[0]).hypot(c.center[1] - tc.center_px[1])
+                    <= (0.15 * tc.diameter_px).max(1.5);
+                assert!(
+                    !on || *v != Some(false),
+                    "scene {i}: circle {:?} rejected",
+                    tc.role
+                );
+            }
         }
     }
 }
@@ -71,7 +84,8 @@ fn the_shipped_model_keeps_the_markers_circles() {
 #[test]
 fn the_shipped_model_removes_false_candidates_from_clutter() {
     let (mut plain, mut with) = detectors();
-    let (mut before, mut after, mut removed_off_round) = (0, 0, 0);
+    let classifier = shipped();
+    let (mut before, mut removed, mut removed_off_round) = (0, 0, 0);
     for seed in 0..6u64 {
         let scene = Scene::default()
             .with_background(Background::Clutter { density: 2.5 })
@@ -81,32 +95,32 @@ fn the_shipped_model_removes_false_candidates_from_clutter() {
         let r = scene.render();
         let view = r.image.view();
         assert!(plain.detect(&view).is_none() && with.detect(&view).is_none());
-        plain.detect(&view);
-        with.detect(&view);
-        let kept = with.candidates().to_vec();
+        // In the detector, every verdict is the classifier's on that candidate.
+        for (c, v) in with.candidates().iter().zip(with.verdicts()) {
+            if let Some(v) = v {
+                assert_eq!(*v, classifier.is_circle(&view, c));
+            }
+        }
         before += plain.candidates().len();
-        after += kept.len();
-        // The classifier only removes: whatever it keeps was a candidate before.
-        assert!(kept.iter().all(|k| plain.candidates().contains(k)));
-        // Removed candidates that lie on none of the round shapes the clutter drew are
-        // real non-circles (rectangle corners, ring and line pieces, texture).
-        removed_off_round += plain
-            .candidates()
-            .iter()
-            .filter(|c| !kept.contains(c))
-            .filter(|c| {
-                round.iter().all(|s| {
-                    let d = (s.center_px[0] - c.center[0]).hypot(s.center_px[1] - c.center[1]);
-                    d > s.semi_axes_px[0].max(2.0)
-                })
-            })
-            .count();
+        for c in plain.candidates() {
+            if classifier.is_circle(&view, c) {
+                continue;
+            }
+            removed += 1;
+            // Removed candidates that lie on none of the round shapes the clutter drew are
+            // real non-circles (rectangle corners, ring and line pieces, texture).
+            let off_round = round.iter().all(|s| {
+                let d = (s.center_px[0] - c.center[0]).hypot(s.center_px[1] - c.center[1]);
+                d > s.semi_axes_px[0].max(2.0)
+            });
+            removed_off_round += usize::from(off_round);
+        }
     }
     assert!(before > 0, "the clutter gave no candidates");
-    assert!(after < before, "nothing removed: {after} of {before} kept");
+    assert!(removed > 0, "nothing removed of {before}");
     assert!(
         removed_off_round > 0,
-        "no removed candidate was a real non-circle ({after} of {before} kept)"
+        "no removed candidate was a real non-circle ({removed} of {before} removed)"
     );
-    eprintln!("kept {after} of {before} candidates; {removed_off_round} removed non-circles");
+    eprintln!("removed {removed} of {before} candidates; {removed_off_round} off the round shapes");
 }

@@ -129,7 +129,7 @@ fn stages(c: &mut Criterion) {
     c.bench_function("recognition", |b| {
         b.iter(|| {
             for (v, cs) in views.iter().zip(&candidates) {
-                black_box(rec.recognize(v, cs, &cfg));
+                black_box(rec.recognize(v, cs, &cfg, None));
             }
         })
     });

@@ -77,6 +77,10 @@ pub struct FrameStats {
     pub blobs: usize,
     /// Blobs that passed every candidate filter (Hough backend: the candidates it found).
     pub candidates: usize,
+    /// Candidates the classifier judged (recognition asks it about the ones it would use).
+    pub judged: usize,
+    /// Of them, judged non-circles (and not used).
+    pub rejected: usize,
     /// Hough backend: edge points and centre peaks (zero with connected components).
     pub hough: hough::HoughStats,
 }
@@ -119,8 +123,9 @@ impl Detector {
         })
     }
 
-    /// Filters the candidates of every frame through `classifier` (the thesis' SVM + k-NN
-    /// circle classifier) before recognition; `None` turns it off.
+    /// Judges the candidates of every frame with `classifier` (the thesis' SVM + k-NN circle
+    /// classifier): recognition uses none it calls a non-circle, and asks it only about the
+    /// candidates it would use ([`Detector::verdicts`]); `None` turns it off.
     pub fn set_classifier(&mut self, classifier: Option<classifier::Classifier>) {
         self.classifier = classifier;
     }
@@ -159,12 +164,23 @@ impl Detector {
                 self.stats.hough = self.hough.stats();
             }
         }
-        if let Some(c) = &mut self.classifier {
-            c.filter(frame, &mut self.candidates);
-        }
         self.stats.candidates = self.candidates.len();
-        self.recognizer
-            .recognize(frame, &self.candidates, &self.config)
+        let found = self.recognizer.recognize(
+            frame,
+            &self.candidates,
+            &self.config,
+            self.classifier.as_ref(),
+        );
+        let verdicts = self.recognizer.verdicts();
+        self.stats.judged = verdicts.iter().filter(|v| v.is_some()).count();
+        self.stats.rejected = verdicts.iter().filter(|v| **v == Some(false)).count();
+        found
+    }
+
+    /// The classifier's verdict on each of [`Detector::candidates`] in the last frame:
+    /// `None` where it was not judged (no classifier, or recognition did not need it).
+    pub fn verdicts(&self) -> &[Option<bool>] {
+        self.recognizer.verdicts()
     }
 
     /// Connected-component candidates: threshold, opening, labelling, filters.

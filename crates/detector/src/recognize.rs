@@ -17,7 +17,15 @@
 //!    missed one is re-measured on the grey levels at its predicted place, and a white one
 //!    rejects the hypothesis. All circles' sizes must agree with one scale; the marker's
 //!    paper points must be bright; only the image edge may hide circles.
+//!
+//! With a circle classifier ([`crate::classifier::Classifier`]) given, every candidate is
+//! judged the first time recognition would use it (as one of a matching pair, or as the
+//! candidate nearest a predicted circle) and never used if judged a non-circle; each verdict
+//! is kept for the frame ([`Recognizer::verdicts`]). The detections are those of filtering
+//! every candidate through the classifier first, at the cost of judging only the few that
+//! recognition reaches.
 
+use crate::classifier::Classifier;
 use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
@@ -56,6 +64,32 @@ pub struct Recognizer {
     /// Per candidate: its refined measurement, once computed this frame (`Some(None)`:
     /// refinement failed).
     refined: Vec<Option<Option<Candidate>>>,
+    /// Per candidate: the classifier's verdict, once judged this frame.
+    verdicts: Verdicts,
+}
+
+/// Per-frame verdicts of the classifier on the candidates.
+#[derive(Clone, Debug, Default)]
+struct Verdicts {
+    /// Per candidate: `None` not judged yet, `Some(true)` a circle, `Some(false)` not.
+    v: Vec<Option<bool>>,
+}
+
+impl Verdicts {
+    /// Whether candidate `m` may be used: always without a classifier, else by its verdict
+    /// (judged now if not yet).
+    fn usable(
+        &mut self,
+        judge: Option<&Classifier>,
+        img: &GrayView<'_>,
+        cands: &[Candidate],
+        m: usize,
+    ) -> bool {
+        let Some(c) = judge else {
+            return true;
+        };
+        *self.v[m].get_or_insert_with(|| c.is_circle(img, &cands[m]))
+    }
 }
 
 /// A hypothesis being verified.
@@ -104,14 +138,18 @@ fn bright_level(c: &Candidate) -> f64 {
 }
 
 impl Recognizer {
-    /// Finds the best verified marker among `cands` in `img`.
+    /// Finds the best verified marker among `cands` in `img`, using only candidates that
+    /// `judge`, if given, calls circles.
     pub fn recognize(
         &mut self,
         img: &GrayView<'_>,
         cands: &[Candidate],
         cfg: &DetectorConfig,
+        judge: Option<&Classifier>,
     ) -> Option<Detection> {
         let n = cands.len();
+        self.verdicts.v.clear();
+        self.verdicts.v.resize(n, None);
         if n < 2 {
             return None;
         }
@@ -133,7 +171,7 @@ impl Recognizer {
         );
 
         let mut best: Option<(f64, Detection)> = None;
-        for ii in 0..n {
+        'large: for ii in 0..n {
             let i = self.order[ii] as usize;
             let Some((wi, si)) = self.whiten[i] else {
                 continue;
@@ -164,9 +202,20 @@ impl Recognizer {
                     {
                         continue;
                     }
-                    let Some((score, det)) =
-                        self.evaluate(img, cands, cfg, (i, p.large), (j, p.small), (wi, si))
-                    else {
+                    if !self.verdicts.usable(judge, img, cands, i) {
+                        continue 'large;
+                    }
+                    if !self.verdicts.usable(judge, img, cands, j) {
+                        break;
+                    }
+                    let Some((score, det)) = self.evaluate(
+                        img,
+                        cands,
+                        cfg,
+                        judge,
+                        [(i, p.large), (j, p.small)],
+                        (wi, si),
+                    ) else {
                         continue;
                     };
                     if det.count() == 4 && det.confidence > 0.8 {
@@ -179,6 +228,12 @@ impl Recognizer {
             }
         }
         best.map(|(_, d)| d)
+    }
+
+    /// The classifier's verdict on each candidate of the last frame: `None` where it was not
+    /// judged (recognition did not reach it, or no classifier was given).
+    pub fn verdicts(&self) -> &[Option<bool>] {
+        &self.verdicts.v
     }
 
     /// Candidate `m` re-measured on the grey levels (cached for the frame).
@@ -212,8 +267,8 @@ impl Recognizer {
         img: &GrayView<'_>,
         cands: &[Candidate],
         cfg: &DetectorConfig,
-        (i, large): (usize, Role),
-        (j, small): (usize, Role),
+        judge: Option<&Classifier>,
+        [(i, large), (j, small)]: [(usize, Role); 2],
         (wi, si): (M2, M2),
     ) -> Option<(f64, Detection)> {
         let (ci, cj) = (&cands[i], &cands[j]);
@@ -230,6 +285,7 @@ impl Recognizer {
             cands,
             pair_affine(ci, cj, large, small, &wi, &si),
             ci.ink,
+            &mut |m| self.verdicts.usable(judge, img, cands, m),
         )?;
 
         // Refine the circles taken (on the grey levels, sub-pixel) and refit the map.
@@ -286,12 +342,14 @@ struct EdgeView {
 
 /// Predicts the circles `h` lacks through `map`, takes the nearest fitting candidates, and
 /// refits; twice, the second time tighter. `ink` is the pair's larger circle's ink level
-/// (blur greys the smaller circles, not the largest).
+/// (blur greys the smaller circles, not the largest); only candidates `usable` accepts are
+/// taken (it is asked only about fitting candidates that would be taken).
 fn take_predicted(
     h: &mut Hypothesis,
     cands: &[Candidate],
     mut map: Affine,
     ink: f64,
+    usable: &mut impl FnMut(usize) -> bool,
 ) -> Option<()> {
     let mut tol = MATCH_UNITS;
     for _round in 0..2 {
@@ -321,7 +379,7 @@ fn take_predicted(
                 if !(0.5..=2.0).contains(&ratio) {
                     continue;
                 }
-                if pick.is_none_or(|(b, _)| e < b) {
+                if pick.is_none_or(|(b, _)| e < b) && usable(m) {
                     pick = Some((e, m as u32));
                 }
             }

@@ -217,7 +217,7 @@ fn hough_steady_state_detection_allocates_nothing() {
 
 /// With the circle classifier on (the model shipped in `config/`), steady state allocates
 /// nothing either: the feature vector, the SVM decisions and the kd-tree search use fixed
-/// arrays, and the classifier's per-candidate scratch has grown while warming up.
+/// arrays, and recognition's per-candidate verdicts have grown while warming up.
 #[test]
 fn steady_state_with_the_classifier_allocates_nothing() {
     let _one_at_a_time = COUNTING.lock().unwrap_or_else(|e| e.into_inner());
@@ -238,6 +238,13 @@ fn steady_state_with_the_classifier_allocates_nothing() {
         without.map(|g| g.map(|g| g.count()))
     );
     detect_all(&mut d, &frames, &mut warm);
+    // The classifier was asked: recognition judged candidates of the frames.
+    let mut judged = 0;
+    for f in &frames {
+        d.detect(&GrayView::new(f, W, H).expect("a 640x480 buffer"));
+        judged += d.stats().judged;
+    }
+    assert!(judged > 0, "the classifier judged no candidate");
     let mut again = [None; 4];
     let n = count_allocations(|| {
         for _ in 0..3 {

@@ -5,11 +5,15 @@
 //! centre is within `max(3 px, 0.25 x the true TL diameter)`; a found marker outside that is
 //! a FP and a FN; found on an absent frame is a FP; not found on an absent frame is a TN.
 //! Printed as a Markdown table: TP/TN/FP/FN, mean centre and TL-diameter error over the TPs,
-//! what the candidates are (mean per frame; how many lie on a visible truth circle, centre
-//! within `max(1.5 px, 0.15 x its diameter)`, and how many do not; how many visible circles
-//! keep at least one candidate), and the median detector time per frame (decode excluded;
-//! each frame is timed `--repeat` times and its fastest run kept, so other load on the
-//! machine counts less).
+//! the candidates (mean per frame; with the classifier, how many recognition had it judge,
+//! and how many of those it rejected that lie on a visible truth circle, centre within
+//! `max(1.5 px, 0.15 x its diameter)`, or on none), and the median detector time per frame
+//! (decode excluded; each frame is timed `--repeat` times and its fastest run kept, so other
+//! load on the machine counts less).
+//!
+//! A second table judges every candidate of each backend with the classifier (untimed, as
+//! a plain circle / non-circle filter, as the thesis scores it): how many of the candidates
+//! on a truth circle it keeps, and how many of the others it removes.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -78,12 +82,16 @@ struct Score {
     center_err: Vec<f64>,
     diam_err: Vec<f64>,
     times_us: Vec<f64>,
-    /// Candidates (after the classifier, if on) over all frames.
+    /// Candidates over all frames.
     candidates: usize,
-    /// Of them, on a visible truth circle.
-    true_candidates: usize,
-    /// Visible truth circles with at least one candidate on them.
-    circles_hit: usize,
+    /// Of them, judged by the classifier (recognition asks about those it would use).
+    judged: usize,
+    /// Judged non-circles that lie on a visible truth circle (true circles lost).
+    rejected_true: usize,
+    /// Judged non-circles on no truth circle (false candidates removed).
+    rejected_false: usize,
+    /// The classifier's verdicts over every candidate: (on a truth circle, kept).
+    all_verdicts: [[usize; 2]; 2],
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -127,22 +135,13 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         frames.push(f);
     }
     let classifier = load_classifier(args.classifier_model.as_deref())?;
-    let visible: usize = truth
-        .iter()
-        .map(|t| {
-            t.circles
-                .iter()
-                .filter(|c| c.visible && c.center_px.is_some())
-                .count()
-        })
-        .sum();
     println!(
         "| configuration | TP | TN | FP | FN | detected | centre error px (mean) \
-         | TL diameter error px (mean abs) | candidates per frame (mean) | true candidates \
-         | false candidates | visible circles with a candidate (of {visible}) \
-         | median time per frame µs |"
+         | TL diameter error px (mean abs) | candidates per frame (mean) | judged per frame \
+         (mean) | rejected on a truth circle | rejected on none | median time per frame µs |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut filters = Vec::new();
     for (name, backend, with_classifier) in [
         ("cc", Backend::ConnectedComponents, false),
         ("cc + classifier", Backend::ConnectedComponents, true),
@@ -171,15 +170,21 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             s.times_us.push(fastest);
             let cands = det.candidates();
             s.candidates += cands.len();
-            s.true_candidates += cands
-                .iter()
-                .filter(|c| t.circles.iter().any(|tc| on_circle(c.center, tc)))
-                .count();
-            s.circles_hit += t
-                .circles
-                .iter()
-                .filter(|tc| cands.iter().any(|c| on_circle(c.center, tc)))
-                .count();
+            for (c, v) in cands.iter().zip(det.verdicts()) {
+                let on = t.circles.iter().any(|tc| on_circle(c.center, tc));
+                s.judged += usize::from(v.is_some());
+                if *v == Some(false) {
+                    if on {
+                        s.rejected_true += 1;
+                    } else {
+                        s.rejected_false += 1;
+                    }
+                }
+                if !with_classifier {
+                    let kept = classifier.is_circle(&view, c);
+                    s.all_verdicts[usize::from(on)][usize::from(kept)] += 1;
+                }
+            }
             let tl = t
                 .circles
                 .iter()
@@ -211,6 +216,14 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             }
         }
         let present = truth.iter().filter(|t| t.present).count();
+        let frames_n = truth.len().max(1) as f64;
+        let judged = |v: usize| {
+            if with_classifier {
+                v.to_string()
+            } else {
+                "-".to_string()
+            }
+        };
         println!(
             "| {name} | {} | {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.1} | {} | {} | {} | {:.0} |",
             s.tp,
@@ -220,11 +233,34 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             100.0 * s.tp as f64 / present.max(1) as f64,
             mean(&s.center_err),
             mean(&s.diam_err),
-            s.candidates as f64 / truth.len().max(1) as f64,
-            s.true_candidates,
-            s.candidates - s.true_candidates,
-            s.circles_hit,
+            s.candidates as f64 / frames_n,
+            if with_classifier {
+                format!("{:.1}", s.judged as f64 / frames_n)
+            } else {
+                "-".to_string()
+            },
+            judged(s.rejected_true),
+            judged(s.rejected_false),
             median(&mut s.times_us)
+        );
+        if !with_classifier {
+            filters.push((name, s.all_verdicts));
+        }
+    }
+    println!();
+    println!(
+        "| classifier on every candidate of | candidates on a truth circle | kept | other \
+         candidates | removed |"
+    );
+    println!("|---|---|---|---|---|");
+    for (name, [[other_removed, other_kept], [true_lost, true_kept]]) in filters {
+        let pct = |a: usize, b: usize| 100.0 * a as f64 / (a + b).max(1) as f64;
+        println!(
+            "| {name} | {} | {:.1}% | {} | {:.1}% |",
+            true_lost + true_kept,
+            pct(true_kept, true_lost),
+            other_removed + other_kept,
+            pct(other_removed, other_kept)
         );
     }
     Ok(())

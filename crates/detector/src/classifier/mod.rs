@@ -7,6 +7,10 @@
 //! circle (a majority in the thesis; `follower train` picks the count that keeps 99.5% of
 //! its validation circles, so the stage drops non-circles without dropping real ones).
 //!
+//! In the detector it is asked lazily: recognition judges a candidate the first time it
+//! would use it, and never uses a non-circle (see [`crate::recognize`]), which gives the
+//! detections of filtering every candidate first at the cost of the few recognition reaches.
+//!
 //! Inference only: `follower train` fits the model and writes it ([`model`]). Classifying a
 //! candidate allocates nothing (fixed-size arrays); the model is loaded once.
 
@@ -99,34 +103,18 @@ pub fn features(img: &GrayView<'_>, c: &Candidate, out: &mut [f32; FEATURES]) ->
     Some(())
 }
 
-/// A candidate has a possible partner when another candidate lies within this many times
-/// the larger of their diameters. The marker's farthest pair (TR-BL) is 2.26 large
-/// diameters apart face-on; a 60 degree tilt stretches that by up to 1.41 and perspective a
-/// little more.
-pub const PARTNER_DISTANCE: f64 = 4.0;
-
-/// ... and the smaller diameter is at least this share of the larger (the marker's extreme
-/// is BR/TL, 0.5; tilt, blur and perspective move measured ratios).
-pub const PARTNER_RATIO: f64 = 0.3;
-
 /// A loaded classifier: the model with its kd-tree built.
 #[derive(Clone, Debug)]
 pub struct Classifier {
     model: Model,
     tree: kdtree::KdTree,
-    /// Scratch: the verdict per candidate of the last [`Classifier::filter`].
-    keep: Vec<bool>,
 }
 
 impl Classifier {
     /// Builds the kd-tree of `model`'s training vectors.
     pub fn new(model: Model) -> Self {
         let tree = kdtree::KdTree::build(&model.vectors, model.svms);
-        Self {
-            model,
-            tree,
-            keep: Vec::new(),
-        }
+        Self { model, tree }
     }
 
     /// The model.
@@ -165,38 +153,6 @@ impl Classifier {
             .iter()
             .filter(|(dist, i)| dist.is_finite() && self.model.labels[*i as usize] != 0)
             .count()
-    }
-
-    /// The classifier stage of the detector: removes from `candidates` those it judges
-    /// non-circles. Only candidates that could be part of a marker are judged, those with a
-    /// possible partner ([`PARTNER_DISTANCE`], [`PARTNER_RATIO`]); the others are left as
-    /// they are, since recognition (which starts from pairs, and takes a third or fourth
-    /// circle only near the pair's) cannot use them either way. Judging them would cost
-    /// time and change no detection. Allocates nothing once its scratch has grown to the
-    /// most candidates seen.
-    pub fn filter(&mut self, img: &GrayView<'_>, candidates: &mut Vec<Candidate>) {
-        let n = candidates.len();
-        self.keep.clear();
-        self.keep.resize(n, true);
-        for i in 0..n {
-            let a = &candidates[i];
-            let da = a.diameter();
-            let paired = candidates.iter().enumerate().any(|(j, b)| {
-                let db = b.diameter();
-                let (lo, hi) = (da.min(db), da.max(db));
-                let (dx, dy) = (a.center[0] - b.center[0], a.center[1] - b.center[1]);
-                let reach = PARTNER_DISTANCE * hi;
-                j != i && lo >= PARTNER_RATIO * hi && dx * dx + dy * dy <= reach * reach
-            });
-            if paired {
-                self.keep[i] = self.is_circle(img, a);
-            }
-        }
-        let mut i = 0;
-        candidates.retain(|_| {
-            i += 1;
-            self.keep[i - 1]
-        });
     }
 
     /// Whether candidate `c` of `img` is a circle; a candidate whose patch leaves the image
