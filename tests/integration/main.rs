@@ -5,6 +5,7 @@
 mod classifier_shipped;
 mod cli_bench;
 mod cli_calibrate;
+mod cli_compare;
 mod cli_config;
 mod cli_detect;
 mod cli_marker;

@@ -115,7 +115,8 @@ pub struct DetectorArgs {
     /// model built in, config/circle-classifier.bin].
     #[arg(long, value_name = "FILE")]
     pub classifier_model: Option<PathBuf>,
-    /// Treat the inputs as one video sequence and track the marker (not available yet).
+    /// Treat the inputs as one video sequence and track the marker (the daemon's tracker:
+    /// search window, predictions through short misses; frame times from index.jsonl).
     #[arg(long)]
     pub track: bool,
 }

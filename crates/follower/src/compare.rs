@@ -1,5 +1,6 @@
 //! `follower compare --eval DIR`: the thesis' Tables 4.1-4.3 redone on a truth-annotated
-//! directory (`truth.jsonl` and `frames/`, as `../shared/eval-dev`). Four configurations,
+//! directory (`truth.jsonl` and `frames/`, as `../shared/eval-dev`, or the frames beside
+//! `truth.jsonl`, as `follower render` writes them). Four configurations,
 //! cc, cc + classifier, hough and hough + classifier, each scored by eval-dev's `score.py`
 //! rules re-implemented here: a detection is a TP only if the marker is present and its
 //! centre is within `max(3 px, 0.25 x the true TL diameter)`; a found marker outside that is
@@ -30,7 +31,8 @@ use crate::setup::load_classifier;
 /// `follower compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Directory with truth.jsonl and frames/.
+    /// Directory with truth.jsonl and the frames it names (in frames/, as eval-dev, or beside
+    /// it, as `follower render` writes them).
     #[arg(long, value_name = "DIR")]
     pub eval: PathBuf,
     /// Classifier model [default: the built-in one].
@@ -128,7 +130,14 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
     }
     let mut frames = Vec::new();
     for t in &truth {
-        let path = args.eval.join("frames").join(&t.frame);
+        // eval-dev keeps its frames in frames/; `follower render` writes them beside
+        // truth.jsonl.
+        let nested = args.eval.join("frames").join(&t.frame);
+        let path = if nested.exists() {
+            nested
+        } else {
+            args.eval.join(&t.frame)
+        };
         let f = load_gray(&path)
             .with_context(|| format!("reading {}", path.display()))
             .map_err(CliError::Runtime)?;
