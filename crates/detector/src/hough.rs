@@ -484,8 +484,8 @@ impl HoughFinder {
             if img.row(my)[mx] > p.level.min(q.level) {
                 continue;
             }
-            let (dx, dy) = (f64::from(q.x - p.x), f64::from(q.y - p.y));
-            let chord = dx.hypot(dy).round() as u16;
+            let (dx, dy) = (q.x - p.x, q.y - p.y);
+            let chord = round_sqrt((dx * dx + dy * dy) as u32) as u16;
             let i = my * w + mx;
             lv.acc[i] += 1;
             lv.acc_len[i] += u32::from(chord);
@@ -666,12 +666,21 @@ fn gradients(img: &GrayView<'_>, lv: &mut Level) {
 }
 
 /// The unit vector of `(x, y)` (not both 0), Q14.
+///
+/// IEEE square root, division and product (exact on every target), rounded half away from
+/// zero by hand: `f64::round` is a library call where the CPU has no rounding instruction
+/// (armv7, older x86_64).
 fn unit(x: i32, y: i32) -> (i32, i32) {
     let s = f64::from(1u32 << Q) / f64::from(x * x + y * y).sqrt();
-    (
-        (f64::from(x) * s).round() as i32,
-        (f64::from(y) * s).round() as i32,
-    )
+    let round = |v: f64| (v + 0.5f64.copysign(v)) as i32;
+    (round(f64::from(x) * s), round(f64::from(y) * s))
+}
+
+/// `sqrt(n)` rounded to the nearest integer, in integers: `c = isqrt(n)`, plus one when
+/// `n > c^2 + c` (`(c + 1/2)^2 = c^2 + c + 1/4` is never an integer, so there are no ties).
+fn round_sqrt(n: u32) -> u32 {
+    let c = n.isqrt();
+    c + u32::from(n > c * c + c)
 }
 
 /// Steps from pixel `(x, y)` along the unit vector `(ux, uy)` (Q14) until the first pixel
@@ -688,6 +697,19 @@ fn ray_exit(
     let half = 1i32 << (Q - 1);
     let (mut px, mut py) = (((x as i32) << Q) + half, ((y as i32) << Q) + half);
     let (w, h) = (img.width() as u32, img.height() as u32);
+    // The pixels along a segment stay inside the image when both ends do: then no step
+    // needs the bounds test.
+    let (ex, ey) = (((px + max * ux) >> Q) as u32, ((py + max * uy) >> Q) as u32);
+    if ex < w && ey < h {
+        for t in 1..=max {
+            px += ux;
+            py += uy;
+            if img.row((py >> Q) as usize)[(px >> Q) as usize] > stop {
+                return Some(t as u8);
+            }
+        }
+        return None;
+    }
     for t in 1..=max {
         px += ux;
         py += uy;
