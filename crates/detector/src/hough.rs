@@ -443,7 +443,12 @@ impl HoughFinder {
                 continue;
             }
             let opposite = (usize::from(p.bin) + BINS / 2) % BINS;
-            let mut best: Option<(i64, Edge)> = None;
+            // The most opposite partner so far: its gradients' dot product (Q28) and index.
+            // The tests are combined without branches (they pass about half of the time,
+            // which branches would mispredict); the first of equals wins.
+            let (mut best_dot, mut best_i) = (i64::MAX, usize::MAX);
+            let opp_max = -cos_opp << Q;
+            let (pux, puy) = (i64::from(p.ux), i64::from(p.uy));
             for db in [BINS - 1, 0, 1] {
                 let bin = (opposite + db) % BINS;
                 for gy in y0..=y1 {
@@ -452,30 +457,27 @@ impl HoughFinder {
                         self.starts[row + x0 as usize] as usize,
                         self.starts[row + x1 as usize + 1] as usize,
                     );
-                    for q in &self.sorted[s..e] {
+                    for (j, q) in self.sorted[s..e].iter().enumerate() {
                         let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
                         let d2 = dx * dx + dy * dy;
-                        if d2 < dmin2 || d2 > dmax2 {
-                            continue;
-                        }
                         // Along the ray, within the cone (both sides Q14).
-                        let along = dx * i64::from(p.ux) + dy * i64::from(p.uy);
-                        if along <= 0 || along * along < cos_cone2 * d2 {
-                            continue;
-                        }
+                        let along = dx * pux + dy * puy;
                         // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
-                        let dot =
-                            i64::from(p.ux) * i64::from(q.ux) + i64::from(p.uy) * i64::from(q.uy);
-                        if dot > -cos_opp << Q {
-                            continue;
-                        }
-                        if best.is_none_or(|b| dot < b.0) {
-                            best = Some((dot, *q));
+                        let dot = pux * i64::from(q.ux) + puy * i64::from(q.uy);
+                        let ok = (d2 >= dmin2)
+                            & (d2 <= dmax2)
+                            & (along > 0)
+                            & (along * along >= cos_cone2 * d2)
+                            & (dot <= opp_max);
+                        let key = if ok { dot } else { i64::MAX };
+                        if key < best_dot {
+                            best_dot = key;
+                            best_i = s + j;
                         }
                     }
                 }
             }
-            let Some((_, q)) = best else {
+            let Some(&q) = self.sorted.get(best_i) else {
                 continue;
             };
             let (x2, y2) = ((p.x + q.x) as u32, (p.y + q.y) as u32);
