@@ -315,71 +315,84 @@ impl HoughFinder {
 
     /// Edge points: magnitude at least `threshold`, a maximum across the edge, and printed
     /// ink's contrast across it.
-    #[allow(clippy::needless_range_loop)] // x indexes the gradients, the image and its neighbours
     fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8) {
         self.edges.clear();
         let max_chord = 2 * LEVEL_RMAX + 3;
         let w = lv.width;
+        // `threshold` is at most 3 * 255.
+        let t = threshold.clamp(0, i32::from(u16::MAX)) as u16;
         for y in 2..lv.height.saturating_sub(2) {
             let o = y * w;
             let row = img.row(y);
-            for x in 2..w - 2 {
-                let i = o + x;
-                let m = i32::from(lv.mag[i]);
-                if m < threshold {
-                    continue;
+            // Rows y - 1, y, y + 1 of the magnitudes (for the maximum across the edge) and
+            // y - 2, y, y + 2 of the image (for the contrast), by the step's dy + 1.
+            let mags = [
+                &lv.mag[o - w..o],
+                &lv.mag[o..o + w],
+                &lv.mag[o + w..o + 2 * w],
+            ];
+            let rows = [img.row(y - 2), row, img.row(y + 2)];
+            let (gxr, gyr) = (&lv.gx[o..o + w], &lv.gy[o..o + w]);
+            // Pixels at the threshold, 64 at a time as a bit mask (a branch per pixel
+            // mispredicts on texture, where a quarter of the pixels reach it).
+            let mut x0 = 2;
+            while x0 < w - 2 {
+                let end = (x0 + 64).min(w - 2);
+                let mut mask = 0u64;
+                for (k, &m) in mags[1][x0..end].iter().enumerate() {
+                    mask |= u64::from(m >= t) << k;
                 }
-                let (gx, gy) = (i32::from(lv.gx[i]), i32::from(lv.gy[i]));
-                let (ax, ay) = (gx.abs(), gy.abs());
-                // Neighbours across the edge (tan(22.5 deg) ~ 106 / 256), and the step
-                // (qx, qy) towards the dark side.
-                let (sx, sy) = (-gx.signum(), -gy.signum());
-                let (qx, qy) = if ay * 256 < ax * 106 {
-                    (sx, 0)
-                } else if ax * 256 < ay * 106 {
-                    (0, sy)
-                } else {
-                    (sx, sy)
-                };
-                let step = qy as isize * w as isize + qx as isize;
-                let (na, nb) = ((i as isize - step) as usize, (i as isize + step) as usize);
-                let (ma, mb) = (i32::from(lv.mag[na]), i32::from(lv.mag[nb]));
-                if m < ma || m <= mb {
-                    continue;
+                while mask != 0 {
+                    let x = x0 + mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let m = mags[1][x];
+                    let (gx, gy) = (i32::from(gxr[x]), i32::from(gyr[x]));
+                    let (ax, ay) = (gx.abs(), gy.abs());
+                    // Neighbours across the edge (tan(22.5 deg) ~ 106 / 256), and the step
+                    // (qx, qy) towards the dark side.
+                    let (sx, sy) = (-gx.signum(), -gy.signum());
+                    let qx = if ax * 256 < ay * 106 { 0 } else { sx };
+                    let qy = if ay * 256 < ax * 106 { 0 } else { sy };
+                    let (xa, xb) = (
+                        (x as isize - qx as isize) as usize,
+                        (x as isize + qx as isize) as usize,
+                    );
+                    let (ra, rb) = ((1 - qy) as usize, (1 + qy) as usize);
+                    let (ma, mb) = (mags[ra][xa], mags[rb][xb]);
+                    // Relative contrast across the edge, two pixels either side: printed
+                    // ink is far darker than its paper, texture mostly is not.
+                    let (xd, xbr) = (
+                        (x as isize + 2 * qx as isize) as usize,
+                        (x as isize - 2 * qx as isize) as usize,
+                    );
+                    let (dark, bright) = (i32::from(rows[rb][xd]), i32::from(rows[ra][xbr]));
+                    // One branch for all the tests.
+                    let keep = (m >= ma)
+                        & (m > mb)
+                        & ((bright - dark) * 100 >= EDGE_RELATIVE_CONTRAST * bright)
+                        & (bright - dark >= i32::from(margin));
+                    if !keep {
+                        continue;
+                    }
+                    let (ux, uy) = unit(-gx, -gy);
+                    // The ray must leave the dark side within the longest chord searched:
+                    // the rims of larger dark regions are another level's or none.
+                    let Some(exit) =
+                        ray_exit(img, x, y, ux, uy, row[x].saturating_add(margin), max_chord)
+                    else {
+                        continue;
+                    };
+                    self.edges.push(Edge {
+                        x: x as i32,
+                        y: y as i32,
+                        ux,
+                        uy,
+                        level: row[x],
+                        bin: direction_bin(ux, uy),
+                        exit,
+                    });
                 }
-                // Relative contrast across the edge, two pixels either side: printed ink is
-                // far darker than its paper, texture mostly is not.
-                let (xd, yd) = (
-                    (x as isize + 2 * qx as isize) as usize,
-                    (y as isize + 2 * qy as isize) as usize,
-                );
-                let (xb, yb) = (
-                    (x as isize - 2 * qx as isize) as usize,
-                    (y as isize - 2 * qy as isize) as usize,
-                );
-                let (dark, bright) = (i32::from(img.row(yd)[xd]), i32::from(img.row(yb)[xb]));
-                if (bright - dark) * 100 < EDGE_RELATIVE_CONTRAST * bright
-                    || bright - dark < i32::from(margin)
-                {
-                    continue;
-                }
-                let (ux, uy) = unit(-gx, -gy);
-                // The ray must leave the dark side within the longest chord searched: the
-                // rims of larger dark regions are another level's or none.
-                let Some(exit) =
-                    ray_exit(img, x, y, ux, uy, row[x].saturating_add(margin), max_chord)
-                else {
-                    continue;
-                };
-                self.edges.push(Edge {
-                    x: x as i32,
-                    y: y as i32,
-                    ux,
-                    uy,
-                    level: row[x],
-                    bin: direction_bin(ux, uy),
-                    exit,
-                });
+                x0 = end;
             }
         }
     }
