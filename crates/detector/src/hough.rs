@@ -61,6 +61,13 @@ pub const LEVEL_RMIN: i32 = 2;
 /// Largest half-chord searched on every level, level pixels (the next level's range starts
 /// at half of it in its own pixels, so consecutive levels overlap).
 pub const LEVEL_RMAX: i32 = 9;
+/// Largest half-chord searched on the frame itself (level 0), pixels. Level 1 searches
+/// half-chords from [`LEVEL_RMIN`] of its pixels, twice that in the frame's: level 0 keeps the
+/// small circles that no coarser level sees, and a pixel of overlap with level 1. (Searching
+/// it up to [`LEVEL_RMAX`] as well found the same markers on eval-dev, at 1.15 times the cost:
+/// the frame has most of the edges, and the longer chords make their walks and searches
+/// longer.)
+pub const LEVEL0_RMAX: i32 = 2 * LEVEL_RMIN + 1;
 /// Half-angle of the cone around the ray against the gradient in which the opposite edge
 /// point is looked for, degrees: an ellipse of axis ratio `q` has its opposite point up to
 /// `atan((1 - q^2) / 2q)` off the normal (37 degrees at `q` = 0.5).
@@ -244,10 +251,11 @@ impl HoughFinder {
             };
             if let Ok(view) = view {
                 gradients(&view, &mut level);
-                self.edge_points(&view, &level, threshold, margin);
+                let hi = if l == 0 { LEVEL0_RMAX } else { LEVEL_RMAX };
+                self.edge_points(&view, &level, threshold, margin, hi);
                 self.stats.edges += self.edges.len();
                 self.bucket(&level);
-                self.vote(&view, &mut level, lo, LEVEL_RMAX);
+                self.vote(&view, &mut level, lo, hi);
                 self.find_peaks(&level);
                 self.stats.peaks += self.peaks.len();
                 self.radius_histograms(&mut level);
@@ -314,10 +322,11 @@ impl HoughFinder {
     }
 
     /// Edge points: magnitude at least `threshold`, a maximum across the edge, and printed
-    /// ink's contrast across it.
-    fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8) {
+    /// ink's contrast across it, and a ray that leaves the dark side within the longest chord
+    /// of half-chords up to `hi`.
+    fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8, hi: i32) {
         self.edges.clear();
-        let max_chord = 2 * LEVEL_RMAX + 3;
+        let max_chord = 2 * hi + 3;
         let w = lv.width;
         // `threshold` is at most 3 * 255.
         let t = threshold.clamp(0, i32::from(u16::MAX)) as u16;
