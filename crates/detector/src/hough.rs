@@ -188,6 +188,10 @@ pub struct HoughFinder {
     cos_opposite: i64,
 }
 
+/// The flag of a cell's chord sum that [`HoughFinder::find_peaks`] sets on the cells it has
+/// looked at.
+const SEEN: u32 = 1 << 31;
+
 /// Chord-length bins of the radius histograms.
 const NBINS: usize = 2 * LEVEL_RMAX as usize + 2;
 
@@ -256,13 +260,18 @@ impl HoughFinder {
                 self.stats.edges += self.edges.len();
                 self.bucket(&level);
                 self.vote(&view, &mut level, lo, hi);
-                self.find_peaks(&level);
+                self.find_peaks(&mut level);
                 self.stats.peaks += self.peaks.len();
                 self.radius_histograms(&mut level);
                 self.candidates(img, cfg, filter, l, lo);
-                // Unmark the peaks for the next frame (cheaper than clearing the map).
+                // Unmark the peaks and clear the voted cells for the next frame (cheaper
+                // than clearing the maps).
                 for p in &self.peaks {
                     mark(&mut level.peak_map, level.width, p, 0);
+                }
+                for v in &self.votes {
+                    level.acc[v.cell as usize] = 0;
+                    level.acc_len[v.cell as usize] = 0;
                 }
             }
             level.img = limg;
@@ -441,8 +450,7 @@ impl HoughFinder {
     /// gradient, whose gradient is most nearly opposite.
     fn vote(&mut self, img: &GrayView<'_>, lv: &mut Level, lo: i32, hi: i32) {
         self.votes.clear();
-        lv.acc.fill(0);
-        lv.acc_len.fill(0);
+        // The accumulator is all zeros here: cleared by the previous frame's `find` (or new).
         let (gw, gh) = grid_size(lv);
         let (dmin, dmax) = (2 * lo, 2 * hi);
         let (cos_cone2, cos_opp) = (self.cos_cone * self.cos_cone, self.cos_opposite);
@@ -524,43 +532,47 @@ impl HoughFinder {
 
     /// Local maxima of the accumulator with enough votes around them; the strongest
     /// [`MAX_PEAKS`].
-    fn find_peaks(&mut self, lv: &Level) {
+    fn find_peaks(&mut self, lv: &mut Level) {
         self.peaks.clear();
         let (w, h) = (lv.width, lv.height);
-        let (acc, acc_len) = (&lv.acc, &lv.acc_len);
-        for y in 1..h - 1 {
-            let o = y * w;
-            for x in 1..w - 1 {
-                let i = o + x;
-                let v = acc[i];
-                if v == 0 {
-                    continue;
-                }
-                // Ties go to the first in raster order.
-                let before = [i - w - 1, i - w, i - w + 1, i - 1];
-                let after = [i + 1, i + w - 1, i + w, i + w + 1];
-                if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
-                    continue;
-                }
-                let (mut sum, mut sum_len) = (v, u64::from(acc_len[i]));
-                for &j in before.iter().chain(after.iter()) {
-                    sum += acc[j];
-                    sum_len += u64::from(acc_len[j]);
-                }
-                if sum < MIN_CENTER_VOTES {
-                    continue;
-                }
-                let r = 0.5 * sum_len as f32 / sum as f32;
-                let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
-                if score >= MIN_PEAK_SCORE {
-                    self.peaks.push(Peak {
-                        cx: x as u32,
-                        cy: y as u32,
-                        score,
-                    });
-                }
+        let (acc, acc_len) = (&lv.acc, &mut lv.acc_len);
+        // Only the voted cells can be peaks: each is looked at once, at its first vote
+        // (`SEEN` marks it in its chord sum, which never reaches that bit).
+        for vote in &self.votes {
+            let i = vote.cell as usize;
+            let (x, y) = (i % w, i / w);
+            if acc_len[i] & SEEN != 0 || x < 1 || y < 1 || x + 1 >= w || y + 1 >= h {
+                continue;
+            }
+            acc_len[i] |= SEEN;
+            let v = acc[i];
+            // Ties go to the first in raster order.
+            let before = [i - w - 1, i - w, i - w + 1, i - 1];
+            let after = [i + 1, i + w - 1, i + w, i + w + 1];
+            if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
+                continue;
+            }
+            let (mut sum, mut sum_len) = (v, u64::from(acc_len[i] & !SEEN));
+            for &j in before.iter().chain(after.iter()) {
+                sum += acc[j];
+                sum_len += u64::from(acc_len[j] & !SEEN);
+            }
+            if sum < MIN_CENTER_VOTES {
+                continue;
+            }
+            let r = 0.5 * sum_len as f32 / sum as f32;
+            let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
+            if score >= MIN_PEAK_SCORE {
+                self.peaks.push(Peak {
+                    cx: x as u32,
+                    cy: y as u32,
+                    score,
+                });
             }
         }
+        // Raster order, as a scan of the accumulator would give them (the choices below
+        // break ties by position).
+        self.peaks.sort_unstable_by_key(|p| (p.cy, p.cx));
         if self.peaks.len() > MAX_PEAKS {
             self.peaks
                 .select_nth_unstable_by(MAX_PEAKS - 1, |a, b| b.score.total_cmp(&a.score));
