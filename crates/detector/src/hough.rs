@@ -105,6 +105,9 @@ struct Edge {
     /// Steps along the ray until it leaves the dark side (first pixel brighter than
     /// `level + margin`).
     exit: u8,
+    /// Raster order of the edge's grid cell, then of the edge in it (`cell * 64 + (y % 8)
+    /// * 8 + x % 8`, set by [`HoughFinder::bucket`]): the partner search breaks ties by it.
+    ord: u32,
 }
 
 /// A centre vote: the midpoint of two opposite edge points.
@@ -170,7 +173,9 @@ pub struct HoughFinder {
     height: usize,
     levels: Vec<Level>,
     edges: Vec<Edge>,
-    /// The edges bucketed by (direction bucket, grid cell), and the bucket starts.
+    /// The edges bucketed by (direction bucket, grid cell), and the bucket starts. Each edge
+    /// is in three buckets, its own direction bucket's and its two neighbours', so that one
+    /// bucket holds what a search for a partner in that direction reads.
     sorted: Vec<Edge>,
     starts: Vec<u32>,
     votes: Vec<Vote>,
@@ -408,6 +413,7 @@ impl HoughFinder {
                         level: row[x],
                         bin: direction_bin(ux, uy),
                         exit,
+                        ord: 0,
                     });
                 }
                 x0 = end;
@@ -415,28 +421,33 @@ impl HoughFinder {
         }
     }
 
-    /// Counting sort of the edges by (direction bucket, grid cell of [`CELL`] pixels),
-    /// each bucket in raster order.
+    /// Counting sort of the edges by (direction bucket, grid cell of [`CELL`] pixels), each
+    /// edge into its own direction bucket and both neighbours.
     fn bucket(&mut self, lv: &Level) {
         let (gw, gh) = grid_size(lv);
         let ncells = gw * gh;
         let n = BINS * ncells + 1;
         self.starts.clear();
         self.starts.resize(n, 0);
-        for e in &self.edges {
-            self.starts[bucket_of(e, (gw, gh)) + 1] += 1;
+        for e in &mut self.edges {
+            let cell = (e.y / CELL) as usize * gw + (e.x / CELL) as usize;
+            e.ord = (cell as u32) << 6 | ((e.y % CELL) as u32) << 3 | (e.x % CELL) as u32;
+            for k in near_buckets(e, ncells) {
+                self.starts[k + 1] += 1;
+            }
         }
         for i in 1..n {
             self.starts[i] += self.starts[i - 1];
         }
         self.sorted.clear();
-        self.sorted.resize(self.edges.len(), Edge::default());
+        self.sorted.resize(3 * self.edges.len(), Edge::default());
         // `starts[k]` walks through bucket k, then holds its end: the start of k + 1.
         for e in &self.edges {
-            let k = bucket_of(e, (gw, gh));
-            let s = &mut self.starts[k];
-            self.sorted[*s as usize] = *e;
-            *s += 1;
+            for k in near_buckets(e, ncells) {
+                let s = &mut self.starts[k];
+                self.sorted[*s as usize] = *e;
+                *s += 1;
+            }
         }
         // Shift back: bucket k is now starts[k - 1]..starts[k].
         for i in (1..n).rev() {
@@ -455,7 +466,7 @@ impl HoughFinder {
         let (dmin, dmax) = (2 * lo, 2 * hi);
         let (cos_cone2, cos_opp) = (self.cos_cone * self.cos_cone, self.cos_opposite);
         let w = lv.width;
-        for p in &self.sorted {
+        for p in &self.edges {
             // An ellipse's point opposite P is `exit` to 1.85 `exit` away (axis ratio 1/2),
             // the ray's exit `exit` along P's normal chord.
             let t = i32::from(p.exit);
@@ -473,41 +484,46 @@ impl HoughFinder {
                 continue;
             }
             let opposite = (usize::from(p.bin) + BINS / 2) % BINS;
-            // The most opposite partner so far: its gradients' dot product (Q28) and index.
-            // The tests are combined without branches (they pass about half of the time,
-            // which branches would mispredict); the first of equals wins.
-            let (mut best_dot, mut best_i) = (i64::MAX, usize::MAX);
+            // The most opposite partner: the least key of (dot product of the gradients,
+            // Q28; direction bucket from `opposite - 1` to `opposite + 1`; `ord`), i.e. the
+            // first of the most opposite in the order of a scan of those three buckets one
+            // after the other. The tests are combined without branches (they pass about
+            // half of the time, which branches would mispredict).
+            let mut best = (i64::MAX, usize::MAX);
             let opp_max = -cos_opp << Q;
             let (pux, puy) = (i64::from(p.ux), i64::from(p.uy));
-            for db in [BINS - 1, 0, 1] {
-                let bin = (opposite + db) % BINS;
-                for gy in y0..=y1 {
-                    let row = (bin * gh + gy as usize) * gw;
-                    let (s, e) = (
-                        self.starts[row + x0 as usize] as usize,
-                        self.starts[row + x1 as usize + 1] as usize,
-                    );
-                    for (j, q) in self.sorted[s..e].iter().enumerate() {
-                        let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
-                        let d2 = dx * dx + dy * dy;
-                        // Along the ray, within the cone (both sides Q14).
-                        let along = dx * pux + dy * puy;
-                        // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
-                        let dot = pux * i64::from(q.ux) + puy * i64::from(q.uy);
-                        let ok = (d2 >= dmin2)
-                            & (d2 <= dmax2)
-                            & (along > 0)
-                            & (along * along >= cos_cone2 * d2)
-                            & (dot <= opp_max);
-                        let key = if ok { dot } else { i64::MAX };
-                        if key < best_dot {
-                            best_dot = key;
-                            best_i = s + j;
-                        }
+            let first_bin = opposite + BINS - 1;
+            for gy in y0..=y1 {
+                let row = (opposite * gh + gy as usize) * gw;
+                let (s, e) = (
+                    self.starts[row + x0 as usize] as usize,
+                    self.starts[row + x1 as usize + 1] as usize,
+                );
+                for (j, q) in self.sorted[s..e].iter().enumerate() {
+                    let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
+                    let d2 = dx * dx + dy * dy;
+                    // Along the ray, within the cone (both sides Q14).
+                    let along = dx * pux + dy * puy;
+                    // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
+                    let dot = pux * i64::from(q.ux) + puy * i64::from(q.uy);
+                    let ok = (d2 >= dmin2)
+                        & (d2 <= dmax2)
+                        & (along > 0)
+                        & (along * along >= cos_cone2 * d2)
+                        & (dot <= opp_max);
+                    // |dot| < 2^29 (unit vectors), so the key's fields do not overlap.
+                    let rank = ((usize::from(q.bin) + BINS - first_bin % BINS) % BINS) as i64;
+                    let key = if ok {
+                        (dot << 34) | (rank << 32) | i64::from(q.ord)
+                    } else {
+                        i64::MAX
+                    };
+                    if key < best.0 {
+                        best = (key, s + j);
                     }
                 }
             }
-            let Some(&q) = self.sorted.get(best_i) else {
+            let Some(&q) = self.sorted.get(best.1) else {
                 continue;
             };
             let (x2, y2) = ((p.x + q.x) as u32, (p.y + q.y) as u32);
@@ -792,10 +808,12 @@ fn grid_size(lv: &Level) -> (usize, usize) {
     (lv.width.div_ceil(c), lv.height.div_ceil(c))
 }
 
-/// The bucket of an edge: direction bucket, then grid row and column.
-fn bucket_of(e: &Edge, (gw, gh): (usize, usize)) -> usize {
-    let c = CELL;
-    (usize::from(e.bin) * gh + (e.y / c) as usize) * gw + (e.x / c) as usize
+/// The three buckets of an edge (`ord` set): its grid cell in its direction bucket and in
+/// the two neighbouring ones.
+fn near_buckets(e: &Edge, ncells: usize) -> [usize; 3] {
+    let cell = (e.ord >> 6) as usize;
+    let b = usize::from(e.bin);
+    [BINS - 1, 0, 1].map(|d| ((b + d) % BINS) * ncells + cell)
 }
 
 /// The bounding box, pixels, of the points `lo..=hi` from edge `p` in the cone around its
