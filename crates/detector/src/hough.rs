@@ -105,7 +105,7 @@ struct Edge {
     /// Steps along the ray until it leaves the dark side (first pixel brighter than
     /// `level + margin`).
     exit: u8,
-    /// Raster order of the edge's grid cell, then of the edge in it (`cell * 64 + (y % 8)
+    /// Raster order of the edge's 8 x 8 block, then of the edge in it (`block * 64 + (y % 8)
     /// * 8 + x % 8`, set by [`HoughFinder::bucket`]): the partner search breaks ties by it.
     ord: u32,
 }
@@ -429,10 +429,12 @@ impl HoughFinder {
         let n = BINS * ncells + 1;
         self.starts.clear();
         self.starts.resize(n, 0);
+        // The tie order: 8 x 8 blocks in raster order, raster order in each.
+        let bw = lv.width.div_ceil(8) as u32;
         for e in &mut self.edges {
-            let cell = (e.y / CELL) as usize * gw + (e.x / CELL) as usize;
-            e.ord = (cell as u32) << 6 | ((e.y % CELL) as u32) << 3 | (e.x % CELL) as u32;
-            for k in near_buckets(e, ncells) {
+            let (x, y) = (e.x as u32, e.y as u32);
+            e.ord = ((y / 8) * bw + x / 8) << 6 | (y % 8) << 3 | x % 8;
+            for k in near_buckets(e, gw, ncells) {
                 self.starts[k + 1] += 1;
             }
         }
@@ -443,7 +445,7 @@ impl HoughFinder {
         self.sorted.resize(3 * self.edges.len(), Edge::default());
         // `starts[k]` walks through bucket k, then holds its end: the start of k + 1.
         for e in &self.edges {
-            for k in near_buckets(e, ncells) {
+            for k in near_buckets(e, gw, ncells) {
                 let s = &mut self.starts[k];
                 self.sorted[*s as usize] = *e;
                 *s += 1;
@@ -808,10 +810,10 @@ fn grid_size(lv: &Level) -> (usize, usize) {
     (lv.width.div_ceil(c), lv.height.div_ceil(c))
 }
 
-/// The three buckets of an edge (`ord` set): its grid cell in its direction bucket and in
-/// the two neighbouring ones.
-fn near_buckets(e: &Edge, ncells: usize) -> [usize; 3] {
-    let cell = (e.ord >> 6) as usize;
+/// The three buckets of an edge: its grid cell (of a grid `gw` cells wide, `ncells` in all)
+/// in its direction bucket and in the two neighbouring ones.
+fn near_buckets(e: &Edge, gw: usize, ncells: usize) -> [usize; 3] {
+    let cell = (e.y / CELL) as usize * gw + (e.x / CELL) as usize;
     let b = usize::from(e.bin);
     [BINS - 1, 0, 1].map(|d| ((b + d) % BINS) * ncells + cell)
 }
