@@ -108,6 +108,9 @@ struct Edge {
     /// Raster order of the edge's 8 x 8 block, then of the edge in it (`block * 64 + (y % 8)
     /// * 8 + x % 8`, set by [`HoughFinder::bucket`]): the partner search breaks ties by it.
     ord: u32,
+    /// In [`HoughFinder::sorted`], which of the three direction buckets a search reads the
+    /// edge's own is, 0 to 2 (the search's tie order).
+    rank: u8,
 }
 
 /// A centre vote: the midpoint of two opposite edge points.
@@ -414,6 +417,7 @@ impl HoughFinder {
                         bin: direction_bin(ux, uy),
                         exit,
                         ord: 0,
+                        rank: 0,
                     });
                 }
                 x0 = end;
@@ -445,9 +449,12 @@ impl HoughFinder {
         self.sorted.resize(3 * self.edges.len(), Edge::default());
         // `starts[k]` walks through bucket k, then holds its end: the start of k + 1.
         for e in &self.edges {
-            for k in near_buckets(e, gw, ncells) {
+            // A search for partners in direction bucket `o` reads buckets `o - 1`, `o`,
+            // `o + 1` in that order: the edge's copy in bucket `bin + d` is read in place
+            // `1 - d`.
+            for (k, rank) in near_buckets(e, gw, ncells).into_iter().zip([2, 1, 0]) {
                 let s = &mut self.starts[k];
-                self.sorted[*s as usize] = *e;
+                self.sorted[*s as usize] = Edge { rank, ..*e };
                 *s += 1;
             }
         }
@@ -468,6 +475,7 @@ impl HoughFinder {
         let (dmin, dmax) = (2 * lo, 2 * hi);
         let (cos_cone2, cos_opp) = (self.cos_cone * self.cos_cone, self.cos_opposite);
         let w = lv.width;
+        let bw = lv.width.div_ceil(8) as i32;
         for p in &self.edges {
             // An ellipse's point opposite P is `exit` to 1.85 `exit` away (axis ratio 1/2),
             // the ray's exit `exit` along P's normal chord.
@@ -477,7 +485,7 @@ impl HoughFinder {
             if lo_d > hi_d {
                 continue;
             }
-            let (dmin2, dmax2) = (i64::from(lo_d * lo_d), i64::from(hi_d * hi_d));
+            let (dmin2, dmax2) = (lo_d * lo_d, hi_d * hi_d);
             // The cells the cone's sector of distances `lo_d..=hi_d` can reach.
             let ([x0, y0], [x1, y1]) = sector_box(p, lo_d, hi_d, self.cone);
             let (x0, x1) = ((x0.max(0) / CELL), (x1 / CELL).min(gw as i32 - 1));
@@ -491,42 +499,45 @@ impl HoughFinder {
             // first of the most opposite in the order of a scan of those three buckets one
             // after the other. The tests are combined without branches (they pass about
             // half of the time, which branches would mispredict).
-            let mut best = (i64::MAX, usize::MAX);
-            let opp_max = -cos_opp << Q;
-            let (pux, puy) = (i64::from(p.ux), i64::from(p.uy));
-            let first_bin = opposite + BINS - 1;
+            let mut best = i64::MAX;
+            let opp_max = (-cos_opp << Q) as i32;
+            let (pux, puy) = (p.ux, p.uy);
             for gy in y0..=y1 {
                 let row = (opposite * gh + gy as usize) * gw;
                 let (s, e) = (
                     self.starts[row + x0 as usize] as usize,
                     self.starts[row + x1 as usize + 1] as usize,
                 );
-                for (j, q) in self.sorted[s..e].iter().enumerate() {
-                    let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
+                for q in &self.sorted[s..e] {
+                    // In i32: the box's cells are within a few dozen pixels of P.
+                    let (dx, dy) = (q.x - p.x, q.y - p.y);
                     let d2 = dx * dx + dy * dy;
                     // Along the ray, within the cone (both sides Q14).
                     let along = dx * pux + dy * puy;
                     // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
-                    let dot = pux * i64::from(q.ux) + puy * i64::from(q.uy);
+                    let dot = pux * q.ux + puy * q.uy;
                     let ok = (d2 >= dmin2)
                         & (d2 <= dmax2)
                         & (along > 0)
-                        & (along * along >= cos_cone2 * d2)
+                        & (i64::from(along) * i64::from(along) >= cos_cone2 * i64::from(d2))
                         & (dot <= opp_max);
                     // |dot| < 2^29 (unit vectors), so the key's fields do not overlap.
-                    let rank = ((usize::from(q.bin) + BINS - first_bin % BINS) % BINS) as i64;
-                    let key = if ok {
-                        (dot << 34) | (rank << 32) | i64::from(q.ord)
-                    } else {
-                        i64::MAX
-                    };
-                    if key < best.0 {
-                        best = (key, s + j);
-                    }
+                    let key = (i64::from(dot) << 34) | (i64::from(q.rank) << 32) | i64::from(q.ord);
+                    best = best.min(if ok { key } else { i64::MAX });
                 }
             }
-            let Some(&q) = self.sorted.get(best.1) else {
+            if best == i64::MAX {
                 continue;
+            }
+            // The partner, from its key.
+            let ord = (best & 0xffff_ffff) as u32;
+            let (block, within) = ((ord >> 6) as i32, (ord & 63) as i32);
+            let q = Edge {
+                x: block % bw * 8 + (within & 7),
+                y: block / bw * 8 + (within >> 3),
+                level: img.row((block / bw * 8 + (within >> 3)) as usize)
+                    [(block % bw * 8 + (within & 7)) as usize],
+                ..Edge::default()
             };
             let (x2, y2) = ((p.x + q.x) as u32, (p.y + q.y) as u32);
             let (mx, my) = ((x2 / 2) as usize, (y2 / 2) as usize);
