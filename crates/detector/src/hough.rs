@@ -365,8 +365,19 @@ impl HoughFinder {
             while x0 < w - 2 {
                 let end = (x0 + 64).min(w - 2);
                 let mut mask = 0u64;
-                for (k, &m) in mags[1][x0..end].iter().enumerate() {
-                    mask |= u64::from(m >= t) << k;
+                let chunk = &mags[1][x0..end];
+                let mut chunks = chunk.chunks_exact(16);
+                for (c, m16) in chunks.by_ref().enumerate() {
+                    // 16 at a time: compilers turn this into a vector compare and a movemask.
+                    let mut bits = 0u16;
+                    for (k, &m) in m16.iter().enumerate() {
+                        bits |= u16::from(m >= t) << k;
+                    }
+                    mask |= u64::from(bits) << (16 * c);
+                }
+                let done = chunk.len() - chunks.remainder().len();
+                for (k, &m) in chunks.remainder().iter().enumerate() {
+                    mask |= u64::from(m >= t) << (done + k);
                 }
                 while mask != 0 {
                     let x = x0 + mask.trailing_zeros() as usize;
