@@ -453,8 +453,10 @@ impl HoughFinder {
                 self.starts[k + 1] += 1;
             }
         }
-        for i in 1..n {
-            self.starts[i] += self.starts[i - 1];
+        let mut total = 0;
+        for s in &mut self.starts {
+            total += *s;
+            *s = total;
         }
         self.sorted.clear();
         self.sorted.resize(3 * self.edges.len(), Edge::default());
@@ -470,9 +472,7 @@ impl HoughFinder {
             }
         }
         // Shift back: bucket k is now starts[k - 1]..starts[k].
-        for i in (1..n).rev() {
-            self.starts[i] = self.starts[i - 1];
-        }
+        self.starts.copy_within(0..n - 1, 1);
         self.starts[0] = 0;
     }
 
