@@ -379,8 +379,13 @@ impl HoughFinder {
                 for (k, &m) in chunks.remainder().iter().enumerate() {
                     mask |= u64::from(m >= t) << (done + k);
                 }
+                // The pixels that pass the cheap tests, compacted without a branch (a
+                // quarter of them pass, in no pattern a branch predictor could learn).
+                let mut kept = [0u16; 64];
+                let mut nkept = 0;
                 while mask != 0 {
-                    let x = x0 + mask.trailing_zeros() as usize;
+                    let k = mask.trailing_zeros() as usize;
+                    let x = x0 + k;
                     mask &= mask - 1;
                     let m = mags[1][x];
                     let (gx, gy) = (i32::from(gxr[x]), i32::from(gyr[x]));
@@ -403,14 +408,16 @@ impl HoughFinder {
                         (x as isize - 2 * qx as isize) as usize,
                     );
                     let (dark, bright) = (i32::from(rows[rb][xd]), i32::from(rows[ra][xbr]));
-                    // One branch for all the tests.
                     let keep = (m >= ma)
                         & (m > mb)
                         & ((bright - dark) * 100 >= EDGE_RELATIVE_CONTRAST * bright)
                         & (bright - dark >= i32::from(margin));
-                    if !keep {
-                        continue;
-                    }
+                    kept[nkept] = k as u16;
+                    nkept += usize::from(keep);
+                }
+                for &k in &kept[..nkept] {
+                    let x = x0 + usize::from(k);
+                    let (gx, gy) = (i32::from(gxr[x]), i32::from(gyr[x]));
                     let (ux, uy) = unit(-gx, -gy);
                     // The ray must leave the dark side within the longest chord searched:
                     // the rims of larger dark regions are another level's or none.
