@@ -995,6 +995,125 @@ mod tests {
     }
 
     #[test]
+    fn the_integer_rounded_root_is_the_rounded_root() {
+        for n in 0..200_000u32 {
+            let want = f64::from(n).sqrt().round() as u32;
+            assert_eq!(round_sqrt(n), want, "{n}");
+        }
+    }
+
+    #[test]
+    fn unit_vectors_round_as_f64_round_does() {
+        for x in (-1020..=1020).step_by(3) {
+            for y in (-1020..=1020).step_by(5) {
+                if x == 0 && y == 0 {
+                    continue;
+                }
+                let s = f64::from(1u32 << Q) / f64::from(x * x + y * y).sqrt();
+                let want = (
+                    (f64::from(x) * s).round() as i32,
+                    (f64::from(y) * s).round() as i32,
+                );
+                assert_eq!(unit(x, y), want, "({x}, {y})");
+            }
+        }
+    }
+
+    /// The walk with a bounds test at every step.
+    fn ray_exit_checked(
+        img: &GrayView<'_>,
+        (x, y): (usize, usize),
+        (ux, uy): (i32, i32),
+        stop: u8,
+        max: i32,
+    ) -> Option<u8> {
+        let half = 1i32 << (Q - 1);
+        let (mut px, mut py) = (((x as i32) << Q) + half, ((y as i32) << Q) + half);
+        for t in 1..=max {
+            px += ux;
+            py += uy;
+            let (xi, yi) = (px >> Q, py >> Q);
+            if xi < 0 || yi < 0 || xi >= img.width() as i32 || yi >= img.height() as i32 {
+                return None;
+            }
+            if img.get(xi as usize, yi as usize) > stop {
+                return Some(t as u8);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn ray_walks_agree_with_the_bounds_tested_walk_inside_and_at_the_border() {
+        // A dark disc on a textured frame, and rays from everywhere in every direction.
+        let mut c = Canvas::new(48, 40, 200);
+        for (i, p) in c.px.iter_mut().enumerate() {
+            *p = (i * 37 % 97 + 120) as u8;
+        }
+        let id = similarity(1.0, 0.0, [0.0, 0.0]);
+        c.paint(&id, 20, |u| {
+            (u[0] - 20.0).powi(2) + (u[1] - 18.0).powi(2) <= 100.0
+        });
+        let img = c.view();
+        let mut exits = 0;
+        for y in 0..img.height() {
+            for x in 0..img.width() {
+                for k in 0..24 {
+                    let a = f64::from(k) * PI / 12.0 + 0.1;
+                    let u = unit((1e4 * a.cos()) as i32, (1e4 * a.sin()) as i32);
+                    let stop = img.get(x, y).saturating_add(10);
+                    let want = ray_exit_checked(&img, (x, y), u, stop, 21);
+                    assert_eq!(
+                        ray_exit(&img, x, y, u.0, u.1, stop, 21),
+                        want,
+                        "{x} {y} {k}"
+                    );
+                    exits += usize::from(want.is_some());
+                }
+            }
+        }
+        assert!(exits > 1000, "{exits}");
+    }
+
+    #[test]
+    fn a_reused_finder_answers_as_a_new_one() {
+        // The accumulator is cleared by the votes of each frame and the peak map by its
+        // peaks: nothing of one frame may leak into the next.
+        let id = similarity(1.0, 0.0, [0.0, 0.0]);
+        let mut a = Canvas::new(160, 120, 210);
+        for &(x, y, d) in &[(40.3, 50.2, 14.0), (110.6, 60.1, 30.0), (80.0, 95.0, 6.0)] {
+            a.paint(&id, 30, |u| {
+                (u[0] - x).powi(2) + (u[1] - y).powi(2) <= d * d / 4.0
+            });
+        }
+        let mut b = Canvas::new(160, 120, 210);
+        b.paint(&id, 30, |u| {
+            (u[0] - 70.0).powi(2) + (u[1] - 55.0).powi(2) <= 64.0
+        });
+        let cfg = DetectorConfig {
+            backend: crate::Backend::Hough,
+            ..DetectorConfig::default()
+        };
+        let filter = CandidateFilter::new(&cfg);
+        let run = |f: &mut HoughFinder, c: &Canvas| {
+            let mut out = Vec::new();
+            f.find(&c.view(), &cfg, &filter, &mut out);
+            out
+        };
+        let fresh_a = run(&mut HoughFinder::default(), &a);
+        let fresh_b = run(&mut HoughFinder::default(), &b);
+        assert_eq!(fresh_a.len(), 3, "{fresh_a:?}");
+        assert_eq!(fresh_b.len(), 1, "{fresh_b:?}");
+        let mut f = HoughFinder::default();
+        for _ in 0..2 {
+            for (c, want) in [(&a, &fresh_a), (&b, &fresh_b)] {
+                let got = run(&mut f, c);
+                assert_eq!(format!("{got:?}"), format!("{want:?}"));
+            }
+        }
+    }
+
+    #[test]
     fn direction_buckets_follow_the_angle() {
         for k in 0..720 {
             // Half a degree apart, off the buckets' edges.
