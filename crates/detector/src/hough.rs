@@ -5,8 +5,9 @@
 //!
 //! It runs on an image pyramid (the frame, then 2x2 box averages of it): level `l` looks for
 //! circles whose half-chords are [`LEVEL_RMIN`]..=[`LEVEL_RMAX`] level pixels, i.e. about
-//! `2^l` times that in the frame (level 0 from the configured least diameter). Coarse levels
-//! halve the blur and the cost of large circles, and every search stays short. Per level:
+//! `2^l` times that in the frame (level 0 from the configured least diameter up to
+//! [`LEVEL0_RMAX`] only: level 1 sees the rest). Coarse levels halve the blur and the cost of
+//! large circles, and every search stays short. Per level:
 //!
 //! 1. **Gradients.** 3x3 Sobel gradients in integers; an edge point is a pixel whose L1
 //!    gradient magnitude reaches [`edge_threshold`], is a local maximum across the edge
@@ -21,7 +22,9 @@
 //!    centre: so every rim point of a circle, of a tilted circle's ellipse and of a
 //!    symmetrically blurred one votes for the same cell, where plain ray voting would smear
 //!    an ellipse's votes along its major axis. The search reads edges bucketed by gradient
-//!    direction and by cell, with integer (Q14) arithmetic.
+//!    direction (each edge also under its two neighbouring directions, so one bucket per
+//!    cell row holds all a search reads) and by cell, with integer (Q14) arithmetic and
+//!    without branches in its inner loop; ties go to the first edge in a fixed scan order.
 //! 3. **Centre peaks.** Local maxima of the level's accumulator whose 3x3 sum reaches
 //!    [`MIN_CENTER_VOTES`] and [`MIN_PEAK_SCORE`] per pixel of circumference; at most
 //!    [`MAX_PEAKS`] strongest are kept.
@@ -64,9 +67,9 @@ pub const LEVEL_RMAX: i32 = 9;
 /// Largest half-chord searched on the frame itself (level 0), pixels. Level 1 searches
 /// half-chords from [`LEVEL_RMIN`] of its pixels, twice that in the frame's: level 0 keeps the
 /// small circles that no coarser level sees, and a pixel of overlap with level 1. (Searching
-/// it up to [`LEVEL_RMAX`] as well found the same markers on eval-dev, at 1.15 times the cost:
-/// the frame has most of the edges, and the longer chords make their walks and searches
-/// longer.)
+/// it up to [`LEVEL_RMAX`] as well found the same markers on eval-dev at 1.15 times the
+/// whole backend's cost, measured before its other speed-ups: the frame has most of the
+/// edges, and the longer chords make their walks and searches longer.)
 pub const LEVEL0_RMAX: i32 = 2 * LEVEL_RMIN + 1;
 /// Half-angle of the cone around the ray against the gradient in which the opposite edge
 /// point is looked for, degrees: an ellipse of axis ratio `q` has its opposite point up to
@@ -455,7 +458,7 @@ impl HoughFinder {
         let bw = lv.width.div_ceil(8) as u32;
         for e in &mut self.edges {
             let (x, y) = (e.x as u32, e.y as u32);
-            e.ord = ((y / 8) * bw + x / 8) << 6 | (y % 8) << 3 | x % 8;
+            e.ord = (((y / 8) * bw + x / 8) << 6) | ((y % 8) << 3) | (x % 8);
             for k in near_buckets(e, gw, ncells) {
                 self.starts[k + 1] += 1;
             }
