@@ -5,8 +5,9 @@
 //!
 //! It runs on an image pyramid (the frame, then 2x2 box averages of it): level `l` looks for
 //! circles whose half-chords are [`LEVEL_RMIN`]..=[`LEVEL_RMAX`] level pixels, i.e. about
-//! `2^l` times that in the frame (level 0 from the configured least diameter). Coarse levels
-//! halve the blur and the cost of large circles, and every search stays short. Per level:
+//! `2^l` times that in the frame (level 0 from the configured least diameter up to
+//! [`LEVEL0_RMAX`] only: level 1 sees the rest). Coarse levels halve the blur and the cost of
+//! large circles, and every search stays short. Per level:
 //!
 //! 1. **Gradients.** 3x3 Sobel gradients in integers; an edge point is a pixel whose L1
 //!    gradient magnitude reaches [`edge_threshold`], is a local maximum across the edge
@@ -21,7 +22,9 @@
 //!    centre: so every rim point of a circle, of a tilted circle's ellipse and of a
 //!    symmetrically blurred one votes for the same cell, where plain ray voting would smear
 //!    an ellipse's votes along its major axis. The search reads edges bucketed by gradient
-//!    direction and by cell, with integer (Q14) arithmetic.
+//!    direction (each edge also under its two neighbouring directions, so one bucket per
+//!    cell row holds all a search reads) and by cell, with integer (Q14) arithmetic and
+//!    without branches in its inner loop; ties go to the first edge in a fixed scan order.
 //! 3. **Centre peaks.** Local maxima of the level's accumulator whose 3x3 sum reaches
 //!    [`MIN_CENTER_VOTES`] and [`MIN_PEAK_SCORE`] per pixel of circumference; at most
 //!    [`MAX_PEAKS`] strongest are kept.
@@ -61,6 +64,13 @@ pub const LEVEL_RMIN: i32 = 2;
 /// Largest half-chord searched on every level, level pixels (the next level's range starts
 /// at half of it in its own pixels, so consecutive levels overlap).
 pub const LEVEL_RMAX: i32 = 9;
+/// Largest half-chord searched on the frame itself (level 0), pixels. Level 1 searches
+/// half-chords from [`LEVEL_RMIN`] of its pixels, twice that in the frame's: level 0 keeps the
+/// small circles that no coarser level sees, and a pixel of overlap with level 1. (Searching
+/// it up to [`LEVEL_RMAX`] as well found the same markers on eval-dev at 1.15 times the
+/// whole backend's cost, measured before its other speed-ups: the frame has most of the
+/// edges, and the longer chords make their walks and searches longer.)
+pub const LEVEL0_RMAX: i32 = 2 * LEVEL_RMIN + 1;
 /// Half-angle of the cone around the ray against the gradient in which the opposite edge
 /// point is looked for, degrees: an ellipse of axis ratio `q` has its opposite point up to
 /// `atan((1 - q^2) / 2q)` off the normal (37 degrees at `q` = 0.5).
@@ -98,6 +108,12 @@ struct Edge {
     /// Steps along the ray until it leaves the dark side (first pixel brighter than
     /// `level + margin`).
     exit: u8,
+    /// Raster order of the edge's 8 x 8 block, then of the edge in it (`block * 64 + (y % 8)
+    /// * 8 + x % 8`, set by [`HoughFinder::bucket`]): the partner search breaks ties by it.
+    ord: u32,
+    /// In [`HoughFinder::sorted`], which of the three direction buckets a search reads the
+    /// edge's own is, 0 to 2 (the search's tie order).
+    rank: u8,
 }
 
 /// A centre vote: the midpoint of two opposite edge points.
@@ -163,7 +179,9 @@ pub struct HoughFinder {
     height: usize,
     levels: Vec<Level>,
     edges: Vec<Edge>,
-    /// The edges bucketed by (direction bucket, grid cell), and the bucket starts.
+    /// The edges bucketed by (direction bucket, grid cell), and the bucket starts. Each edge
+    /// is in three buckets, its own direction bucket's and its two neighbours', so that one
+    /// bucket holds what a search for a partner in that direction reads.
     sorted: Vec<Edge>,
     starts: Vec<u32>,
     votes: Vec<Vote>,
@@ -180,6 +198,10 @@ pub struct HoughFinder {
     cone: [[i32; 2]; 2],
     cos_opposite: i64,
 }
+
+/// The flag of a cell's chord sum that [`HoughFinder::find_peaks`] sets on the cells it has
+/// looked at.
+const SEEN: u32 = 1 << 31;
 
 /// Chord-length bins of the radius histograms.
 const NBINS: usize = 2 * LEVEL_RMAX as usize + 2;
@@ -244,17 +266,23 @@ impl HoughFinder {
             };
             if let Ok(view) = view {
                 gradients(&view, &mut level);
-                self.edge_points(&view, &level, threshold, margin);
+                let hi = if l == 0 { LEVEL0_RMAX } else { LEVEL_RMAX };
+                self.edge_points(&view, &level, threshold, margin, hi);
                 self.stats.edges += self.edges.len();
                 self.bucket(&level);
-                self.vote(&view, &mut level, lo, LEVEL_RMAX);
-                self.find_peaks(&level);
+                self.vote(&view, &mut level, lo, hi);
+                self.find_peaks(&mut level);
                 self.stats.peaks += self.peaks.len();
                 self.radius_histograms(&mut level);
                 self.candidates(img, cfg, filter, l, lo);
-                // Unmark the peaks for the next frame (cheaper than clearing the map).
+                // Unmark the peaks and clear the voted cells for the next frame (cheaper
+                // than clearing the maps).
                 for p in &self.peaks {
                     mark(&mut level.peak_map, level.width, p, 0);
+                }
+                for v in &self.votes {
+                    level.acc[v.cell as usize] = 0;
+                    level.acc_len[v.cell as usize] = 0;
                 }
             }
             level.img = limg;
@@ -314,103 +342,147 @@ impl HoughFinder {
     }
 
     /// Edge points: magnitude at least `threshold`, a maximum across the edge, and printed
-    /// ink's contrast across it.
-    #[allow(clippy::needless_range_loop)] // x indexes the gradients, the image and its neighbours
-    fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8) {
+    /// ink's contrast across it, and a ray that leaves the dark side within the longest chord
+    /// of half-chords up to `hi`.
+    fn edge_points(&mut self, img: &GrayView<'_>, lv: &Level, threshold: i32, margin: u8, hi: i32) {
         self.edges.clear();
-        let max_chord = 2 * LEVEL_RMAX + 3;
+        let max_chord = 2 * hi + 3;
         let w = lv.width;
+        // `threshold` is at most 3 * 255.
+        let t = threshold.clamp(0, i32::from(u16::MAX)) as u16;
         for y in 2..lv.height.saturating_sub(2) {
             let o = y * w;
             let row = img.row(y);
-            for x in 2..w - 2 {
-                let i = o + x;
-                let m = i32::from(lv.mag[i]);
-                if m < threshold {
-                    continue;
+            // Rows y - 1, y, y + 1 of the magnitudes (for the maximum across the edge) and
+            // y - 2, y, y + 2 of the image (for the contrast), by the step's dy + 1.
+            let mags = [
+                &lv.mag[o - w..o],
+                &lv.mag[o..o + w],
+                &lv.mag[o + w..o + 2 * w],
+            ];
+            let rows = [img.row(y - 2), row, img.row(y + 2)];
+            let (gxr, gyr) = (&lv.gx[o..o + w], &lv.gy[o..o + w]);
+            // Pixels at the threshold, 64 at a time as a bit mask (a branch per pixel
+            // mispredicts on texture, where a quarter of the pixels reach it).
+            let mut x0 = 2;
+            while x0 < w - 2 {
+                let end = (x0 + 64).min(w - 2);
+                let mut mask = 0u64;
+                let chunk = &mags[1][x0..end];
+                let mut chunks = chunk.chunks_exact(16);
+                for (c, m16) in chunks.by_ref().enumerate() {
+                    // 16 at a time: compilers turn this into a vector compare and a movemask.
+                    let mut bits = 0u16;
+                    for (k, &m) in m16.iter().enumerate() {
+                        bits |= u16::from(m >= t) << k;
+                    }
+                    mask |= u64::from(bits) << (16 * c);
                 }
-                let (gx, gy) = (i32::from(lv.gx[i]), i32::from(lv.gy[i]));
-                let (ax, ay) = (gx.abs(), gy.abs());
-                // Neighbours across the edge (tan(22.5 deg) ~ 106 / 256), and the step
-                // (qx, qy) towards the dark side.
-                let (sx, sy) = (-gx.signum(), -gy.signum());
-                let (qx, qy) = if ay * 256 < ax * 106 {
-                    (sx, 0)
-                } else if ax * 256 < ay * 106 {
-                    (0, sy)
-                } else {
-                    (sx, sy)
-                };
-                let step = qy as isize * w as isize + qx as isize;
-                let (na, nb) = ((i as isize - step) as usize, (i as isize + step) as usize);
-                let (ma, mb) = (i32::from(lv.mag[na]), i32::from(lv.mag[nb]));
-                if m < ma || m <= mb {
-                    continue;
+                let done = chunk.len() - chunks.remainder().len();
+                for (k, &m) in chunks.remainder().iter().enumerate() {
+                    mask |= u64::from(m >= t) << (done + k);
                 }
-                // Relative contrast across the edge, two pixels either side: printed ink is
-                // far darker than its paper, texture mostly is not.
-                let (xd, yd) = (
-                    (x as isize + 2 * qx as isize) as usize,
-                    (y as isize + 2 * qy as isize) as usize,
-                );
-                let (xb, yb) = (
-                    (x as isize - 2 * qx as isize) as usize,
-                    (y as isize - 2 * qy as isize) as usize,
-                );
-                let (dark, bright) = (i32::from(img.row(yd)[xd]), i32::from(img.row(yb)[xb]));
-                if (bright - dark) * 100 < EDGE_RELATIVE_CONTRAST * bright
-                    || bright - dark < i32::from(margin)
-                {
-                    continue;
+                // The pixels that pass the cheap tests, compacted without a branch (a
+                // quarter of them pass, in no pattern a branch predictor could learn).
+                let mut kept = [0u16; 64];
+                let mut nkept = 0;
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    let x = x0 + k;
+                    mask &= mask - 1;
+                    let m = mags[1][x];
+                    let (gx, gy) = (i32::from(gxr[x]), i32::from(gyr[x]));
+                    let (ax, ay) = (gx.abs(), gy.abs());
+                    // Neighbours across the edge (tan(22.5 deg) ~ 106 / 256), and the step
+                    // (qx, qy) towards the dark side.
+                    let (sx, sy) = (-gx.signum(), -gy.signum());
+                    let qx = if ax * 256 < ay * 106 { 0 } else { sx };
+                    let qy = if ay * 256 < ax * 106 { 0 } else { sy };
+                    let (xa, xb) = (
+                        (x as isize - qx as isize) as usize,
+                        (x as isize + qx as isize) as usize,
+                    );
+                    let (ra, rb) = ((1 - qy) as usize, (1 + qy) as usize);
+                    let (ma, mb) = (mags[ra][xa], mags[rb][xb]);
+                    // Relative contrast across the edge, two pixels either side: printed
+                    // ink is far darker than its paper, texture mostly is not.
+                    let (xd, xbr) = (
+                        (x as isize + 2 * qx as isize) as usize,
+                        (x as isize - 2 * qx as isize) as usize,
+                    );
+                    let (dark, bright) = (i32::from(rows[rb][xd]), i32::from(rows[ra][xbr]));
+                    let keep = (m >= ma)
+                        & (m > mb)
+                        & ((bright - dark) * 100 >= EDGE_RELATIVE_CONTRAST * bright)
+                        & (bright - dark >= i32::from(margin));
+                    kept[nkept] = k as u16;
+                    nkept += usize::from(keep);
                 }
-                let (ux, uy) = unit(-gx, -gy);
-                // The ray must leave the dark side within the longest chord searched: the
-                // rims of larger dark regions are another level's or none.
-                let Some(exit) =
-                    ray_exit(img, x, y, ux, uy, row[x].saturating_add(margin), max_chord)
-                else {
-                    continue;
-                };
-                self.edges.push(Edge {
-                    x: x as i32,
-                    y: y as i32,
-                    ux,
-                    uy,
-                    level: row[x],
-                    bin: direction_bin(ux, uy),
-                    exit,
-                });
+                for &k in &kept[..nkept] {
+                    let x = x0 + usize::from(k);
+                    let (gx, gy) = (i32::from(gxr[x]), i32::from(gyr[x]));
+                    let (ux, uy) = unit(-gx, -gy);
+                    // The ray must leave the dark side within the longest chord searched:
+                    // the rims of larger dark regions are another level's or none.
+                    let Some(exit) =
+                        ray_exit(img, x, y, ux, uy, row[x].saturating_add(margin), max_chord)
+                    else {
+                        continue;
+                    };
+                    self.edges.push(Edge {
+                        x: x as i32,
+                        y: y as i32,
+                        ux,
+                        uy,
+                        level: row[x],
+                        bin: direction_bin(ux, uy),
+                        exit,
+                        ord: 0,
+                        rank: 0,
+                    });
+                }
+                x0 = end;
             }
         }
     }
 
-    /// Counting sort of the edges by (direction bucket, grid cell of [`CELL`] pixels),
-    /// each bucket in raster order.
+    /// Counting sort of the edges by (direction bucket, grid cell of [`CELL`] pixels), each
+    /// edge into its own direction bucket and both neighbours.
     fn bucket(&mut self, lv: &Level) {
         let (gw, gh) = grid_size(lv);
         let ncells = gw * gh;
         let n = BINS * ncells + 1;
         self.starts.clear();
         self.starts.resize(n, 0);
-        for e in &self.edges {
-            self.starts[bucket_of(e, (gw, gh)) + 1] += 1;
+        // The tie order: 8 x 8 blocks in raster order, raster order in each.
+        let bw = lv.width.div_ceil(8) as u32;
+        for e in &mut self.edges {
+            let (x, y) = (e.x as u32, e.y as u32);
+            e.ord = (((y / 8) * bw + x / 8) << 6) | ((y % 8) << 3) | (x % 8);
+            for k in near_buckets(e, gw, ncells) {
+                self.starts[k + 1] += 1;
+            }
         }
-        for i in 1..n {
-            self.starts[i] += self.starts[i - 1];
+        let mut total = 0;
+        for s in &mut self.starts {
+            total += *s;
+            *s = total;
         }
         self.sorted.clear();
-        self.sorted.resize(self.edges.len(), Edge::default());
+        self.sorted.resize(3 * self.edges.len(), Edge::default());
         // `starts[k]` walks through bucket k, then holds its end: the start of k + 1.
         for e in &self.edges {
-            let k = bucket_of(e, (gw, gh));
-            let s = &mut self.starts[k];
-            self.sorted[*s as usize] = *e;
-            *s += 1;
+            // A search for partners in direction bucket `o` reads buckets `o - 1`, `o`,
+            // `o + 1` in that order: the edge's copy in bucket `bin + d` is read in place
+            // `1 - d`.
+            for (k, rank) in near_buckets(e, gw, ncells).into_iter().zip([2, 1, 0]) {
+                let s = &mut self.starts[k];
+                self.sorted[*s as usize] = Edge { rank, ..*e };
+                *s += 1;
+            }
         }
         // Shift back: bucket k is now starts[k - 1]..starts[k].
-        for i in (1..n).rev() {
-            self.starts[i] = self.starts[i - 1];
-        }
+        self.starts.copy_within(0..n - 1, 1);
         self.starts[0] = 0;
     }
 
@@ -419,13 +491,13 @@ impl HoughFinder {
     /// gradient, whose gradient is most nearly opposite.
     fn vote(&mut self, img: &GrayView<'_>, lv: &mut Level, lo: i32, hi: i32) {
         self.votes.clear();
-        lv.acc.fill(0);
-        lv.acc_len.fill(0);
+        // The accumulator is all zeros here: cleared by the previous frame's `find` (or new).
         let (gw, gh) = grid_size(lv);
         let (dmin, dmax) = (2 * lo, 2 * hi);
         let (cos_cone2, cos_opp) = (self.cos_cone * self.cos_cone, self.cos_opposite);
         let w = lv.width;
-        for p in &self.sorted {
+        let bw = lv.width.div_ceil(8) as i32;
+        for p in &self.edges {
             // An ellipse's point opposite P is `exit` to 1.85 `exit` away (axis ratio 1/2),
             // the ray's exit `exit` along P's normal chord.
             let t = i32::from(p.exit);
@@ -434,7 +506,7 @@ impl HoughFinder {
             if lo_d > hi_d {
                 continue;
             }
-            let (dmin2, dmax2) = (i64::from(lo_d * lo_d), i64::from(hi_d * hi_d));
+            let (dmin2, dmax2) = (lo_d * lo_d, hi_d * hi_d);
             // The cells the cone's sector of distances `lo_d..=hi_d` can reach.
             let ([x0, y0], [x1, y1]) = sector_box(p, lo_d, hi_d, self.cone);
             let (x0, x1) = ((x0.max(0) / CELL), (x1 / CELL).min(gw as i32 - 1));
@@ -443,40 +515,50 @@ impl HoughFinder {
                 continue;
             }
             let opposite = (usize::from(p.bin) + BINS / 2) % BINS;
-            let mut best: Option<(i64, Edge)> = None;
-            for db in [BINS - 1, 0, 1] {
-                let bin = (opposite + db) % BINS;
-                for gy in y0..=y1 {
-                    let row = (bin * gh + gy as usize) * gw;
-                    let (s, e) = (
-                        self.starts[row + x0 as usize] as usize,
-                        self.starts[row + x1 as usize + 1] as usize,
-                    );
-                    for q in &self.sorted[s..e] {
-                        let (dx, dy) = (i64::from(q.x - p.x), i64::from(q.y - p.y));
-                        let d2 = dx * dx + dy * dy;
-                        if d2 < dmin2 || d2 > dmax2 {
-                            continue;
-                        }
-                        // Along the ray, within the cone (both sides Q14).
-                        let along = dx * i64::from(p.ux) + dy * i64::from(p.uy);
-                        if along <= 0 || along * along < cos_cone2 * d2 {
-                            continue;
-                        }
-                        // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
-                        let dot =
-                            i64::from(p.ux) * i64::from(q.ux) + i64::from(p.uy) * i64::from(q.uy);
-                        if dot > -cos_opp << Q {
-                            continue;
-                        }
-                        if best.is_none_or(|b| dot < b.0) {
-                            best = Some((dot, *q));
-                        }
-                    }
+            // The most opposite partner: the least key of (dot product of the gradients,
+            // Q28; direction bucket from `opposite - 1` to `opposite + 1`; `ord`), i.e. the
+            // first of the most opposite in the order of a scan of those three buckets one
+            // after the other. The tests are combined without branches (they pass about
+            // half of the time, which branches would mispredict).
+            let mut best = i64::MAX;
+            let opp_max = (-cos_opp << Q) as i32;
+            let (pux, puy) = (p.ux, p.uy);
+            for gy in y0..=y1 {
+                let row = (opposite * gh + gy as usize) * gw;
+                let (s, e) = (
+                    self.starts[row + x0 as usize] as usize,
+                    self.starts[row + x1 as usize + 1] as usize,
+                );
+                for q in &self.sorted[s..e] {
+                    // In i32: the box's cells are within a few dozen pixels of P.
+                    let (dx, dy) = (q.x - p.x, q.y - p.y);
+                    let d2 = dx * dx + dy * dy;
+                    // Along the ray, within the cone (both sides Q14).
+                    let along = dx * pux + dy * puy;
+                    // Opposite gradients: u_p . u_q <= -cos(OPPOSITE_DEG), Q28.
+                    let dot = pux * q.ux + puy * q.uy;
+                    let ok = (d2 >= dmin2)
+                        & (d2 <= dmax2)
+                        & (along > 0)
+                        & (i64::from(along) * i64::from(along) >= cos_cone2 * i64::from(d2))
+                        & (dot <= opp_max);
+                    // |dot| < 2^29 (unit vectors), so the key's fields do not overlap.
+                    let key = (i64::from(dot) << 34) | (i64::from(q.rank) << 32) | i64::from(q.ord);
+                    best = best.min(if ok { key } else { i64::MAX });
                 }
             }
-            let Some((_, q)) = best else {
+            if best == i64::MAX {
                 continue;
+            }
+            // The partner, from its key.
+            let ord = (best & 0xffff_ffff) as u32;
+            let (block, within) = ((ord >> 6) as i32, (ord & 63) as i32);
+            let q = Edge {
+                x: block % bw * 8 + (within & 7),
+                y: block / bw * 8 + (within >> 3),
+                level: img.row((block / bw * 8 + (within >> 3)) as usize)
+                    [(block % bw * 8 + (within & 7)) as usize],
+                ..Edge::default()
             };
             let (x2, y2) = ((p.x + q.x) as u32, (p.y + q.y) as u32);
             let (mx, my) = ((x2 / 2) as usize, (y2 / 2) as usize);
@@ -484,8 +566,8 @@ impl HoughFinder {
             if img.row(my)[mx] > p.level.min(q.level) {
                 continue;
             }
-            let (dx, dy) = (f64::from(q.x - p.x), f64::from(q.y - p.y));
-            let chord = dx.hypot(dy).round() as u16;
+            let (dx, dy) = (q.x - p.x, q.y - p.y);
+            let chord = round_sqrt((dx * dx + dy * dy) as u32) as u16;
             let i = my * w + mx;
             lv.acc[i] += 1;
             lv.acc_len[i] += u32::from(chord);
@@ -500,43 +582,47 @@ impl HoughFinder {
 
     /// Local maxima of the accumulator with enough votes around them; the strongest
     /// [`MAX_PEAKS`].
-    fn find_peaks(&mut self, lv: &Level) {
+    fn find_peaks(&mut self, lv: &mut Level) {
         self.peaks.clear();
         let (w, h) = (lv.width, lv.height);
-        let (acc, acc_len) = (&lv.acc, &lv.acc_len);
-        for y in 1..h - 1 {
-            let o = y * w;
-            for x in 1..w - 1 {
-                let i = o + x;
-                let v = acc[i];
-                if v == 0 {
-                    continue;
-                }
-                // Ties go to the first in raster order.
-                let before = [i - w - 1, i - w, i - w + 1, i - 1];
-                let after = [i + 1, i + w - 1, i + w, i + w + 1];
-                if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
-                    continue;
-                }
-                let (mut sum, mut sum_len) = (v, u64::from(acc_len[i]));
-                for &j in before.iter().chain(after.iter()) {
-                    sum += acc[j];
-                    sum_len += u64::from(acc_len[j]);
-                }
-                if sum < MIN_CENTER_VOTES {
-                    continue;
-                }
-                let r = 0.5 * sum_len as f32 / sum as f32;
-                let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
-                if score >= MIN_PEAK_SCORE {
-                    self.peaks.push(Peak {
-                        cx: x as u32,
-                        cy: y as u32,
-                        score,
-                    });
-                }
+        let (acc, acc_len) = (&lv.acc, &mut lv.acc_len);
+        // Only the voted cells can be peaks: each is looked at once, at its first vote
+        // (`SEEN` marks it in its chord sum, which never reaches that bit).
+        for vote in &self.votes {
+            let i = vote.cell as usize;
+            let (x, y) = (i % w, i / w);
+            if acc_len[i] & SEEN != 0 || x < 1 || y < 1 || x + 1 >= w || y + 1 >= h {
+                continue;
+            }
+            acc_len[i] |= SEEN;
+            let v = acc[i];
+            // Ties go to the first in raster order.
+            let before = [i - w - 1, i - w, i - w + 1, i - 1];
+            let after = [i + 1, i + w - 1, i + w, i + w + 1];
+            if before.iter().any(|&j| acc[j] >= v) || after.iter().any(|&j| acc[j] > v) {
+                continue;
+            }
+            let (mut sum, mut sum_len) = (v, u64::from(acc_len[i] & !SEEN));
+            for &j in before.iter().chain(after.iter()) {
+                sum += acc[j];
+                sum_len += u64::from(acc_len[j] & !SEEN);
+            }
+            if sum < MIN_CENTER_VOTES {
+                continue;
+            }
+            let r = 0.5 * sum_len as f32 / sum as f32;
+            let score = sum as f32 / (2.0 * std::f32::consts::PI * r + 4.0);
+            if score >= MIN_PEAK_SCORE {
+                self.peaks.push(Peak {
+                    cx: x as u32,
+                    cy: y as u32,
+                    score,
+                });
             }
         }
+        // Raster order, as a scan of the accumulator would give them (the choices below
+        // break ties by position).
+        self.peaks.sort_unstable_by_key(|p| (p.cy, p.cx));
         if self.peaks.len() > MAX_PEAKS {
             self.peaks
                 .select_nth_unstable_by(MAX_PEAKS - 1, |a, b| b.score.total_cmp(&a.score));
@@ -666,12 +752,21 @@ fn gradients(img: &GrayView<'_>, lv: &mut Level) {
 }
 
 /// The unit vector of `(x, y)` (not both 0), Q14.
+///
+/// IEEE square root, division and product (exact on every target), rounded half away from
+/// zero by hand: `f64::round` is a library call where the CPU has no rounding instruction
+/// (armv7, older x86_64).
 fn unit(x: i32, y: i32) -> (i32, i32) {
     let s = f64::from(1u32 << Q) / f64::from(x * x + y * y).sqrt();
-    (
-        (f64::from(x) * s).round() as i32,
-        (f64::from(y) * s).round() as i32,
-    )
+    let round = |v: f64| (v + 0.5f64.copysign(v)) as i32;
+    (round(f64::from(x) * s), round(f64::from(y) * s))
+}
+
+/// `sqrt(n)` rounded to the nearest integer, in integers: `c = isqrt(n)`, plus one when
+/// `n > c^2 + c` (`(c + 1/2)^2 = c^2 + c + 1/4` is never an integer, so there are no ties).
+fn round_sqrt(n: u32) -> u32 {
+    let c = n.isqrt();
+    c + u32::from(n > c * c + c)
 }
 
 /// Steps from pixel `(x, y)` along the unit vector `(ux, uy)` (Q14) until the first pixel
@@ -688,6 +783,19 @@ fn ray_exit(
     let half = 1i32 << (Q - 1);
     let (mut px, mut py) = (((x as i32) << Q) + half, ((y as i32) << Q) + half);
     let (w, h) = (img.width() as u32, img.height() as u32);
+    // The pixels along a segment stay inside the image when both ends do: then no step
+    // needs the bounds test.
+    let (ex, ey) = (((px + max * ux) >> Q) as u32, ((py + max * uy) >> Q) as u32);
+    if ex < w && ey < h {
+        for t in 1..=max {
+            px += ux;
+            py += uy;
+            if img.row((py >> Q) as usize)[(px >> Q) as usize] > stop {
+                return Some(t as u8);
+            }
+        }
+        return None;
+    }
     for t in 1..=max {
         px += ux;
         py += uy;
@@ -734,10 +842,12 @@ fn grid_size(lv: &Level) -> (usize, usize) {
     (lv.width.div_ceil(c), lv.height.div_ceil(c))
 }
 
-/// The bucket of an edge: direction bucket, then grid row and column.
-fn bucket_of(e: &Edge, (gw, gh): (usize, usize)) -> usize {
-    let c = CELL;
-    (usize::from(e.bin) * gh + (e.y / c) as usize) * gw + (e.x / c) as usize
+/// The three buckets of an edge: its grid cell (of a grid `gw` cells wide, `ncells` in all)
+/// in its direction bucket and in the two neighbouring ones.
+fn near_buckets(e: &Edge, gw: usize, ncells: usize) -> [usize; 3] {
+    let cell = (e.y / CELL) as usize * gw + (e.x / CELL) as usize;
+    let b = usize::from(e.bin);
+    [BINS - 1, 0, 1].map(|d| ((b + d) % BINS) * ncells + cell)
 }
 
 /// The bounding box, pixels, of the points `lo..=hi` from edge `p` in the cone around its
@@ -885,6 +995,125 @@ mod tests {
             );
         }
         assert_eq!(found.len(), discs.len(), "{found:?}");
+    }
+
+    #[test]
+    fn the_integer_rounded_root_is_the_rounded_root() {
+        for n in 0..200_000u32 {
+            let want = f64::from(n).sqrt().round() as u32;
+            assert_eq!(round_sqrt(n), want, "{n}");
+        }
+    }
+
+    #[test]
+    fn unit_vectors_round_as_f64_round_does() {
+        for x in (-1020..=1020).step_by(3) {
+            for y in (-1020..=1020).step_by(5) {
+                if x == 0 && y == 0 {
+                    continue;
+                }
+                let s = f64::from(1u32 << Q) / f64::from(x * x + y * y).sqrt();
+                let want = (
+                    (f64::from(x) * s).round() as i32,
+                    (f64::from(y) * s).round() as i32,
+                );
+                assert_eq!(unit(x, y), want, "({x}, {y})");
+            }
+        }
+    }
+
+    /// The walk with a bounds test at every step.
+    fn ray_exit_checked(
+        img: &GrayView<'_>,
+        (x, y): (usize, usize),
+        (ux, uy): (i32, i32),
+        stop: u8,
+        max: i32,
+    ) -> Option<u8> {
+        let half = 1i32 << (Q - 1);
+        let (mut px, mut py) = (((x as i32) << Q) + half, ((y as i32) << Q) + half);
+        for t in 1..=max {
+            px += ux;
+            py += uy;
+            let (xi, yi) = (px >> Q, py >> Q);
+            if xi < 0 || yi < 0 || xi >= img.width() as i32 || yi >= img.height() as i32 {
+                return None;
+            }
+            if img.get(xi as usize, yi as usize) > stop {
+                return Some(t as u8);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn ray_walks_agree_with_the_bounds_tested_walk_inside_and_at_the_border() {
+        // A dark disc on a textured frame, and rays from everywhere in every direction.
+        let mut c = Canvas::new(48, 40, 200);
+        for (i, p) in c.px.iter_mut().enumerate() {
+            *p = (i * 37 % 97 + 120) as u8;
+        }
+        let id = similarity(1.0, 0.0, [0.0, 0.0]);
+        c.paint(&id, 20, |u| {
+            (u[0] - 20.0).powi(2) + (u[1] - 18.0).powi(2) <= 100.0
+        });
+        let img = c.view();
+        let mut exits = 0;
+        for y in 0..img.height() {
+            for x in 0..img.width() {
+                for k in 0..24 {
+                    let a = f64::from(k) * PI / 12.0 + 0.1;
+                    let u = unit((1e4 * a.cos()) as i32, (1e4 * a.sin()) as i32);
+                    let stop = img.get(x, y).saturating_add(10);
+                    let want = ray_exit_checked(&img, (x, y), u, stop, 21);
+                    assert_eq!(
+                        ray_exit(&img, x, y, u.0, u.1, stop, 21),
+                        want,
+                        "{x} {y} {k}"
+                    );
+                    exits += usize::from(want.is_some());
+                }
+            }
+        }
+        assert!(exits > 1000, "{exits}");
+    }
+
+    #[test]
+    fn a_reused_finder_answers_as_a_new_one() {
+        // The accumulator is cleared by the votes of each frame and the peak map by its
+        // peaks: nothing of one frame may leak into the next.
+        let id = similarity(1.0, 0.0, [0.0, 0.0]);
+        let mut a = Canvas::new(160, 120, 210);
+        for &(x, y, d) in &[(40.3, 50.2, 14.0), (110.6, 60.1, 30.0), (80.0, 95.0, 6.0)] {
+            a.paint(&id, 30, |u| {
+                (u[0] - x).powi(2) + (u[1] - y).powi(2) <= d * d / 4.0
+            });
+        }
+        let mut b = Canvas::new(160, 120, 210);
+        b.paint(&id, 30, |u| {
+            (u[0] - 70.0).powi(2) + (u[1] - 55.0).powi(2) <= 64.0
+        });
+        let cfg = DetectorConfig {
+            backend: crate::Backend::Hough,
+            ..DetectorConfig::default()
+        };
+        let filter = CandidateFilter::new(&cfg);
+        let run = |f: &mut HoughFinder, c: &Canvas| {
+            let mut out = Vec::new();
+            f.find(&c.view(), &cfg, &filter, &mut out);
+            out
+        };
+        let fresh_a = run(&mut HoughFinder::default(), &a);
+        let fresh_b = run(&mut HoughFinder::default(), &b);
+        assert_eq!(fresh_a.len(), 3, "{fresh_a:?}");
+        assert_eq!(fresh_b.len(), 1, "{fresh_b:?}");
+        let mut f = HoughFinder::default();
+        for _ in 0..2 {
+            for (c, want) in [(&a, &fresh_a), (&b, &fresh_b)] {
+                let got = run(&mut f, c);
+                assert_eq!(format!("{got:?}"), format!("{want:?}"));
+            }
+        }
     }
 
     #[test]
