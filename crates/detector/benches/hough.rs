@@ -8,40 +8,14 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use follower_detector::filter::CandidateFilter;
 use follower_detector::hough::HoughFinder;
-use follower_detector::{Backend, Detector, DetectorConfig, GrayView};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_detector::{Backend, Detector, DetectorConfig};
 
-/// Eight cluttered frames: the marker at 0.5..2.5 m, turned and rolled, some blurred.
-fn frames() -> Vec<(usize, usize, Vec<u8>)> {
-    (0..8u64)
-        .map(|i| {
-            let d = 0.5 + 0.3 * i as f64;
-            let pose = MarkerPose::at(d, -15.0 + 4.0 * i as f64, 3.0)
-                .yaw(7.0 * i as f64)
-                .roll(10.0 * i as f64 - 30.0);
-            let target = PlacedTarget::new(Target::marker().with_margin(1.0), pose, 0.096 / 8.0);
-            let effects = if i % 2 == 0 {
-                Effects::typical()
-            } else {
-                Effects::typical().motion_blur(3.0, 20.0)
-            };
-            let r = Scene::default()
-                .with_background(Background::Clutter { density: 1.0 })
-                .with_target(target)
-                .with_effects(effects)
-                .with_seed(i)
-                .render();
-            (r.image.width, r.image.height, r.image.data)
-        })
-        .collect()
-}
+mod support;
+use support::{frames, views};
 
 fn hough(c: &mut Criterion) {
     let frames = frames();
-    let views: Vec<GrayView<'_>> = frames
-        .iter()
-        .filter_map(|(w, h, d)| GrayView::new(d, *w, *h).ok())
-        .collect();
+    let views = views(&frames);
     let cfg = DetectorConfig {
         backend: Backend::Hough,
         ..DetectorConfig::default()
