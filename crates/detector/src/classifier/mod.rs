@@ -103,6 +103,17 @@ pub fn features(img: &GrayView<'_>, c: &Candidate, out: &mut [f32; FEATURES]) ->
     Some(())
 }
 
+/// One linear SVM's decision value for `f`: `w` holds its [`FEATURES`] weights, then its
+/// bias. Training (`follower train`) and inference share it, so the k-NN's training vectors
+/// are the very numbers inference computes.
+pub fn svm_decision(w: &[f32], f: &[f32; FEATURES]) -> f32 {
+    let mut s = w[FEATURES];
+    for (wi, fi) in w[..FEATURES].iter().zip(f.iter()) {
+        s += wi * fi;
+    }
+    s
+}
+
 /// A loaded classifier: the model with its kd-tree built.
 #[derive(Clone, Debug)]
 pub struct Classifier {
@@ -125,13 +136,8 @@ impl Classifier {
     /// The SVMs' decision values for `f` (the first `svms` entries of `out`).
     pub fn decisions(&self, f: &[f32; FEATURES], out: &mut [f32; MAX_SVMS]) {
         let m = &self.model;
-        for (k, o) in out.iter_mut().enumerate().take(m.svms) {
-            let w = &m.weights[k * (FEATURES + 1)..(k + 1) * (FEATURES + 1)];
-            let mut s = w[FEATURES];
-            for (wi, fi) in w[..FEATURES].iter().zip(f.iter()) {
-                s += wi * fi;
-            }
-            *o = s;
+        for (w, o) in m.weights.chunks_exact(FEATURES + 1).zip(out.iter_mut()) {
+            *o = svm_decision(w, f);
         }
     }
 

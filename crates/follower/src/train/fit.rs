@@ -1,7 +1,9 @@
 //! Harvesting, fitting and scoring for `follower train` (feature `train`: linfa-svm).
 
 use anyhow::Context;
-use follower_detector::classifier::{features, Classifier, Model, FEATURES, MAX_SVMS};
+use follower_detector::classifier::{
+    features, svm_decision, Classifier, Model, FEATURES, MAX_SVMS,
+};
 use follower_detector::{Backend, Detector, DetectorConfig};
 use follower_sim::{
     Background, Effects, MarkerPose, PlacedTarget, RoundKind, RoundShape, Scene, Target,
@@ -196,10 +198,6 @@ fn fit_svm(samples: &[Sample], positive: impl Fn(u8) -> bool) -> anyhow::Result<
     Ok(w)
 }
 
-fn decide(w: &[f32], f: &[f32; FEATURES]) -> f32 {
-    w[FEATURES] + w[..FEATURES].iter().zip(f).map(|(a, b)| a * b).sum::<f32>()
-}
-
 /// Keeps at most `per_class` samples of each label (deterministically, evenly spread).
 fn balance(samples: Vec<Sample>, per_class: usize) -> Vec<Sample> {
     let mut counts = [0usize; MAX_SVMS];
@@ -240,9 +238,9 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
     let vectors: Vec<f32> = train
         .iter()
         .flat_map(|s| {
-            (0..svms)
-                .map(|k| decide(&weights[k * (FEATURES + 1)..(k + 1) * (FEATURES + 1)], &s.f))
-                .collect::<Vec<_>>()
+            weights
+                .chunks_exact(FEATURES + 1)
+                .map(|w| svm_decision(w, &s.f))
         })
         .collect();
     let k = args.k as usize;
@@ -281,13 +279,11 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
         for s in set {
             let truth = s.label != 0;
             knn += usize::from(classifier.classify_features(&s.f) == truth);
-            one += usize::from((decide(&combined, &s.f) > 0.0) == truth);
+            one += usize::from((svm_decision(&combined, &s.f) > 0.0) == truth);
+            let mut d = [0.0f32; MAX_SVMS];
+            classifier.decisions(&s.f, &mut d);
             let best = (0..svms)
-                .max_by(|&a, &b| {
-                    decide(&weights[a * (FEATURES + 1)..(a + 1) * (FEATURES + 1)], &s.f).total_cmp(
-                        &decide(&weights[b * (FEATURES + 1)..(b + 1) * (FEATURES + 1)], &s.f),
-                    )
-                })
+                .max_by(|&a, &b| d[a].total_cmp(&d[b]))
                 .unwrap_or(0);
             vote += usize::from((best != 0) == truth);
         }
