@@ -94,14 +94,6 @@ impl embedded_hal::pwm::Error for GpiocdevError {
     }
 }
 
-fn level(high: bool) -> Value {
-    if high {
-        Value::Active
-    } else {
-        Value::Inactive
-    }
-}
-
 /// A digital output: one line of the shared request.
 #[derive(Debug)]
 pub struct CdevOutput {
@@ -132,6 +124,8 @@ pub struct SysfsPwm {
     chip: PathBuf,
     channel: u8,
     period_ns: u64,
+    /// The channel's `duty_cycle` file, written on every command (built once, here).
+    duty_path: PathBuf,
 }
 
 fn write_attr(path: &Path, value: impl std::fmt::Display) -> Result<(), GpiocdevError> {
@@ -173,35 +167,27 @@ impl SysfsPwm {
             chip: chip.to_path_buf(),
             channel,
             period_ns,
+            duty_path: dir.join("duty_cycle"),
         };
         // duty_cycle must never exceed period: zero it first.
-        write_attr(&pwm.attr("duty_cycle"), 0)?;
-        write_attr(&pwm.attr("period"), period_ns)?;
-        write_attr(&pwm.attr("enable"), 1)?;
+        write_attr(&pwm.duty_path, 0)?;
+        write_attr(&dir.join("period"), period_ns)?;
+        write_attr(&dir.join("enable"), 1)?;
         Ok(pwm)
-    }
-
-    fn attr(&self, name: &str) -> PathBuf {
-        self.chip.join(format!("pwm{}", self.channel)).join(name)
-    }
-
-    /// The period written, ns.
-    pub fn period_ns(&self) -> u64 {
-        self.period_ns
     }
 }
 
 impl Drop for SysfsPwm {
     fn drop(&mut self) {
         // Best effort: the bridge has already written duty 0.
-        let _ = write_attr(&self.attr("duty_cycle"), 0);
-        let _ = write_attr(&self.attr("enable"), 0);
+        let _ = write_attr(&self.duty_path, 0);
+        let _ = write_attr(&self.duty_path.with_file_name("enable"), 0);
         let _ = write_attr(&self.chip.join("unexport"), self.channel);
     }
 }
 
-/// What the caller and a software PWM thread share.
-#[derive(Debug)]
+/// What the caller and a software PWM thread share (the default: duty 0, running).
+#[derive(Debug, Default)]
 struct SoftState {
     /// Duty in steps of [`DUTY_STEPS`].
     duty: u16,
@@ -211,7 +197,7 @@ struct SoftState {
     failed: bool,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Default)]
 struct SoftShared {
     state: Mutex<SoftState>,
     changed: Condvar,
@@ -241,7 +227,7 @@ trait LineWriter: Send + Sync + 'static {
 
 impl LineWriter for Request {
     fn write(&self, offset: Offset, high: bool) -> Result<(), gpiocdev::Error> {
-        self.set_value(offset, level(high))
+        self.set_value(offset, Value::from(high))
     }
 }
 
@@ -298,15 +284,7 @@ impl SoftPwm {
         offset: Offset,
         frequency_hz: f64,
     ) -> Result<Self, GpiocdevError> {
-        let shared = Arc::new(SoftShared {
-            state: Mutex::new(SoftState {
-                duty: 0,
-                generation: 0,
-                stop: false,
-                failed: false,
-            }),
-            changed: Condvar::new(),
-        });
+        let shared = Arc::new(SoftShared::default());
         let period = Duration::from_secs_f64(1.0 / frequency_hz);
         let thread = {
             let (writer, shared) = (Arc::clone(&request), Arc::clone(&shared));
@@ -382,7 +360,7 @@ impl embedded_hal::pwm::SetDutyCycle for CdevPwm {
             CdevPwm::Sysfs(p) => {
                 let ns = (u128::from(p.period_ns) * u128::from(duty.min(DUTY_STEPS))
                     / u128::from(DUTY_STEPS)) as u64;
-                write_attr(&p.attr("duty_cycle"), ns)
+                write_attr(&p.duty_path, ns)
             }
             CdevPwm::Software(p) => set_soft_duty(&*p.request, p.offset, &p.shared, duty),
         }
@@ -634,21 +612,9 @@ mod tests {
         }
     }
 
-    fn shared() -> Arc<SoftShared> {
-        Arc::new(SoftShared {
-            state: Mutex::new(SoftState {
-                duty: 0,
-                generation: 0,
-                stop: false,
-                failed: false,
-            }),
-            changed: Condvar::new(),
-        })
-    }
-
     fn spawn_fake(period: Duration) -> (Arc<FakeLine>, Arc<SoftShared>, JoinHandle<()>) {
         let line = Arc::new(FakeLine::default());
-        let sh = shared();
+        let sh = Arc::new(SoftShared::default());
         let t = {
             let (l, s) = (Arc::clone(&line), Arc::clone(&sh));
             std::thread::spawn(move || soft_loop(l, 7, s, period))

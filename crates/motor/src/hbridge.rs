@@ -1,7 +1,7 @@
 //! The driver-board logic: how a signed duty becomes pin levels and PWM duty on an L298N,
 //! TB6612FNG or DRV8833, written against embedded-hal 1.0's `OutputPin` and `SetDutyCycle`
-//! so it runs on any HAL (the rppal adapter in [`crate::rppal_backend`], or the recording
-//! fake pins of the tests here).
+//! so it runs on any HAL (the rppal adapter in `rppal_backend`, the GPIO character device
+//! adapter in `gpiocdev_backend`, or the recording fake pins of the tests here).
 //!
 //! Truth tables (from the datasheets):
 //!

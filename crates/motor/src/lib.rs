@@ -12,7 +12,7 @@
 //!   hardware PWM channels or software PWM, clashes, boot-high pins), checked without
 //!   hardware;
 //! - [`hbridge`]: the boards' truth tables over embedded-hal 1.0 pins;
-//! - `rppal_backend` (cargo feature `rppal`, on by default): the Raspberry Pi adapter, the
+//! - `rppal_backend` (cargo feature `rppal`, on by default): the Raspberry Pi adapter,
 //!   through `/dev/gpiomem`, Pi only;
 //! - `gpiocdev_backend` (cargo feature `gpiocdev`, on by default): the GPIO character device
 //!   (uAPI v2) and PWM sysfs adapter, for every Pi and any other Linux board (the default

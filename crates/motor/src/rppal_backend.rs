@@ -1,5 +1,5 @@
-//! The Raspberry Pi adapter (cargo feature `rppal`): the only code in `follower` that touches
-//! GPIO. It implements embedded-hal 1.0's `OutputPin` and `SetDutyCycle` for rppal's pins
+//! The Raspberry Pi adapter (cargo feature `rppal`; the other hardware adapter is
+//! `gpiocdev_backend`). It implements embedded-hal 1.0's `OutputPin` and `SetDutyCycle` for rppal's pins
 //! (rppal 0.22 has no embedded-hal 1.0 PWM traits of its own) and opens an
 //! [`HBridge`] from a validated [`PinPlan`].
 //!

@@ -1,4 +1,4 @@
-//! `follower-vm-init`: PID 1 of the VM suite's QEMU guest (`tests/vm/run.sh`,
+//! `follower-vm-init`: PID 1 of the VM suite's QEMU guest (`tests/vm/vm.py`,
 //! `docs/testing-vm.md`).
 //!
 //! It mounts the kernel's file systems, loads the modules the harness put in the initramfs
@@ -78,7 +78,7 @@ impl Results {
 
 fn suite() -> Result<bool> {
     if std::process::id() != 1 {
-        bail!("follower-vm-init is the VM's init (PID 1); run it through tests/vm/run.sh");
+        bail!("follower-vm-init is the VM's init (PID 1); run it through tests/vm/vm.py");
     }
     let boot = sys::uptime()?;
     sys::mount_all()?;
