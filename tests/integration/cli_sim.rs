@@ -8,16 +8,13 @@ use std::path::{Path, PathBuf};
 
 use crate::{run, stderr, stdout};
 
-/// The `[control]` settings the simulation tests run with.
-/// The configuration the simulation tests run with: the shipped one. (`dir` is unused; kept
-/// so that callers own a temporary directory for their outputs.)
-pub fn sim_config(_dir: &Path) -> PathBuf {
+/// The configuration the simulation tests run with: the shipped one.
+pub fn sim_config() -> PathBuf {
     crate::repo_root().join("config/follower.toml")
 }
 
 fn sim(scenario: &str, out: Option<&Path>) -> serde_json::Value {
-    let dir = tempfile::tempdir().unwrap();
-    let config = sim_config(dir.path());
+    let config = sim_config();
     let mut args = vec![
         "sim".into(),
         "--scenario".into(),

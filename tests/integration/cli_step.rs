@@ -36,8 +36,7 @@ fn header(w: u32, h: u32, t_us: u64) -> Vec<u8> {
 
 #[test]
 fn step_keeps_a_rendered_walking_marker_followed() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = sim_config(dir.path());
+    let config = sim_config();
     let mut child = follower()
         .arg("step")
         .arg("--config")

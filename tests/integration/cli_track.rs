@@ -36,8 +36,9 @@ fn track_predicts_through_a_hidden_frame_and_lets_go_off_the_edge() {
         } else {
             case.scene().render()
         };
-        let t = case.scene().render().marker().map(|t| t.center_px);
-        truth.push(t.expect("the marker's truth"));
+        // The truth without rendering the frame again.
+        let t = case.scene().truth().into_iter().find(|t| t.genuine);
+        truth.push(t.expect("the marker's truth").center_px);
         save(&frame.image, &dir.path().join(format!("{i:03}.png")));
     }
     let o = run([

@@ -70,7 +70,7 @@ impl Default for ControlConfig {
             max_angular_rad_s: 2.0,
             // Measured in the closed-loop simulator (docs/simulation.md): with kp 0.8, ki 0.1 a
             // robot lagged a 0.2 m/s walker by 11-17 % of the follow distance; these keep the
-            // mean error to 3-6 %.
+            // mean error under 6 % in every shipped scenario.
             distance: PidGains {
                 kp: 2.0,
                 ki: 0.5,

@@ -132,17 +132,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
 fn setup(common: &CommonArgs) -> Result<Setup, CliError> {
     Setup::from_args(&DetectorArgs {
         config: common.config.clone(),
-        fx: None,
-        fy: None,
-        cx: None,
-        cy: None,
-        k1: None,
-        k2: None,
         marker_size: common.marker_size,
-        backend: None,
-        classifier: None,
-        classifier_model: None,
-        track: false,
+        ..DetectorArgs::default()
     })
 }
 

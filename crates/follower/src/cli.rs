@@ -72,8 +72,8 @@ pub enum ClassifierArg {
     SvmKnn,
 }
 
-/// Options shared by `detect` and `bench`.
-#[derive(Debug, Args)]
+/// Options shared by `detect` and `bench` (the default: no flag given).
+#[derive(Debug, Default, Args)]
 pub struct DetectorArgs {
     /// Configuration file (TOML); its camera, marker and detector settings apply unless a
     /// flag overrides them.

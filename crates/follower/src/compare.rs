@@ -60,9 +60,15 @@ fn yes() -> bool {
 /// `max(1.5 px, 0.15 x its diameter)`.
 fn on_circle(c: [f64; 2], t: &TruthCircle) -> bool {
     match (t.visible, t.center_px, t.diameter_px) {
-        (true, Some(tc), Some(d)) => (tc[0] - c[0]).hypot(tc[1] - c[1]) <= (0.15 * d).max(1.5),
+        (true, Some(tc), Some(d)) => on_circle_at(c, tc, d),
         _ => false,
     }
+}
+
+/// Whether a candidate centred on `c` lies on a circle of centre `tc`, diameter `d`:
+/// within `max(1.5 px, 0.15 d)` (also how `follower train` labels its candidates).
+pub fn on_circle_at(c: [f64; 2], tc: [f64; 2], d: f64) -> bool {
+    (tc[0] - c[0]).hypot(tc[1] - c[1]) <= (0.15 * d).max(1.5)
 }
 
 #[derive(Deserialize)]
@@ -226,13 +232,8 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         }
         let present = truth.iter().filter(|t| t.present).count();
         let frames_n = truth.len().max(1) as f64;
-        let judged = |v: usize| {
-            if with_classifier {
-                v.to_string()
-            } else {
-                "-".to_string()
-            }
-        };
+        // The classifier's columns, "-" without it.
+        let judged = |v: String| if with_classifier { v } else { "-".to_string() };
         println!(
             "| {name} | {} | {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.1} | {} | {} | {} | {:.0} |",
             s.tp,
@@ -243,13 +244,9 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             mean(&s.center_err),
             mean(&s.diam_err),
             s.candidates as f64 / frames_n,
-            if with_classifier {
-                format!("{:.1}", s.judged as f64 / frames_n)
-            } else {
-                "-".to_string()
-            },
-            judged(s.rejected_true),
-            judged(s.rejected_false),
+            judged(format!("{:.1}", s.judged as f64 / frames_n)),
+            judged(s.rejected_true.to_string()),
+            judged(s.rejected_false.to_string()),
             median(&mut s.times_us)
         );
         if !with_classifier {

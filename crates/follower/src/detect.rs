@@ -27,6 +27,9 @@ use crate::setup::Setup;
 /// Frame interval assumed for `--track` when the frames carry no timestamps.
 const NOMINAL_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
 
+/// Per folder: its recording index by frame file name, once read (`None`: it has none).
+type Indexes = HashMap<std::path::PathBuf, Option<HashMap<String, IndexEntry>>>;
+
 /// Runs `follower detect`.
 pub fn run(args: &DetectArgs) -> Result<(), CliError> {
     let setup = Setup::from_args(&args.detector)?;
@@ -37,8 +40,7 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         None
     };
     let inputs = expand(&args.paths)?;
-    let mut indexes: HashMap<std::path::PathBuf, Option<HashMap<String, IndexEntry>>> =
-        HashMap::new();
+    let mut indexes = Indexes::new();
     let mut out = JsonLines::stdout();
     let mut warned = false;
     for (i, input) in inputs.iter().enumerate() {
@@ -50,7 +52,6 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
                 continue;
             }
         };
-        let t = frame_time(path, i, &mut indexes);
         let frame = match load_gray(path) {
             Ok(frame) => frame,
             Err(e) => {
@@ -72,6 +73,8 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
             out.write(&FrameLine::new(&name, seen, look.latency_us))?;
             continue;
         };
+        // Only tracking needs the frame's time (and so its folder's index.jsonl).
+        let t = frame_time(path, i, &mut indexes);
         let region = tracker.region(t, frame.width, frame.height);
         let look = perception.look(&view, region)?;
         if let Some(seen) = &look.seen {
@@ -103,11 +106,7 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
 
 /// The time of the `i`-th input frame: its recorded timestamp when its folder has an index
 /// entry for it, else `i` nominal intervals.
-fn frame_time(
-    path: &Path,
-    i: usize,
-    indexes: &mut HashMap<std::path::PathBuf, Option<HashMap<String, IndexEntry>>>,
-) -> Duration {
+fn frame_time(path: &Path, i: usize, indexes: &mut Indexes) -> Duration {
     let nominal = NOMINAL_INTERVAL * u32::try_from(i).unwrap_or(u32::MAX);
     let (Some(dir), Some(file)) = (path.parent(), path.file_name().and_then(|f| f.to_str())) else {
         return nominal;

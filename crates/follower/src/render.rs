@@ -25,7 +25,7 @@ use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::ImageEncoder;
 use serde::Serialize;
 
-use crate::cli::RenderArgs;
+use crate::cli::{RenderArgs, RenderPath};
 use crate::error::CliError;
 use crate::output::round;
 
@@ -110,34 +110,25 @@ pub fn follow_pose(t_s: f64) -> Option<MarkerPose> {
     )
 }
 
-/// Which path `follower render` draws.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum RenderMotion {
-    /// The walk across the room.
-    Walk,
-    /// The dry-run sample.
-    Follow,
-}
-
-impl RenderMotion {
+impl RenderPath {
     /// Frames per second.
     pub fn fps(self) -> f64 {
         match self {
-            RenderMotion::Walk => FPS,
-            RenderMotion::Follow => FOLLOW_FPS,
+            RenderPath::Walk => FPS,
+            RenderPath::Follow => FOLLOW_FPS,
         }
     }
 }
 
 /// The scene of frame `i` of `path`: the marker (if in view) over `background`, moving
 /// during the exposure.
-pub fn path_scene(path: RenderMotion, background: &Background, i: usize, seed: u64) -> Scene {
+pub fn path_scene(path: RenderPath, background: &Background, i: usize, seed: u64) -> Scene {
     let t = i as f64 / path.fps();
     let marker = match path {
-        RenderMotion::Walk => Some(
+        RenderPath::Walk => Some(
             PlacedTarget::marker(walk_pose(t), MARKER_SIZE_M).moving_to(walk_pose(t + EXPOSURE_S)),
         ),
-        RenderMotion::Follow => follow_pose(t).map(|p| {
+        RenderPath::Follow => follow_pose(t).map(|p| {
             let end = follow_pose(t + EXPOSURE_S).unwrap_or(p);
             PlacedTarget::marker(p, MARKER_SIZE_M).moving_to(end)
         }),
@@ -222,14 +213,11 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
         .render()
         .image;
     let background = Background::Image(room);
-    let path = match args.path {
-        crate::cli::RenderPath::Walk => RenderMotion::Walk,
-        crate::cli::RenderPath::Follow => RenderMotion::Follow,
-    };
+    let path = args.path;
     let count = match (path, args.count) {
-        (RenderMotion::Follow, None) => (FOLLOW_S * FOLLOW_FPS).round() as usize,
+        (RenderPath::Follow, None) => (FOLLOW_S * FOLLOW_FPS).round() as usize,
         (_, Some(n)) => n as usize,
-        (RenderMotion::Walk, None) => 40,
+        (RenderPath::Walk, None) => 40,
     };
     let truth_path = out.join("truth.jsonl");
     let index_path = out.join(follower_capture::files::INDEX_FILE);
@@ -285,8 +273,8 @@ mod tests {
     #[test]
     fn frames_are_deterministic_and_hold_the_marker() {
         let bg = Background::Clutter { density: 1.0 };
-        let a = path_scene(RenderMotion::Walk, &bg, 3, 9).render();
-        let b = path_scene(RenderMotion::Walk, &bg, 3, 9).render();
+        let a = path_scene(RenderPath::Walk, &bg, 3, 9).render();
+        let b = path_scene(RenderPath::Walk, &bg, 3, 9).render();
         assert_eq!(a, b);
         let truth = truth_line("x.png".into(), 0.2, &a);
         assert!(truth.present);

@@ -176,17 +176,7 @@ impl Setup {
     pub fn from_config(config: Option<&std::path::Path>) -> Result<Setup, CliError> {
         Self::from_args(&DetectorArgs {
             config: config.map(std::path::Path::to_path_buf),
-            fx: None,
-            fy: None,
-            cx: None,
-            cy: None,
-            k1: None,
-            k2: None,
-            marker_size: None,
-            backend: None,
-            classifier: None,
-            classifier_model: None,
-            track: false,
+            ..DetectorArgs::default()
         })
     }
 

@@ -13,6 +13,7 @@ use linfa_svm::Svm;
 use ndarray::{Array1, Array2};
 use rand::{Rng, SeedableRng};
 
+use crate::compare::on_circle_at as on;
 use crate::error::CliError;
 
 /// Size subclasses (upper diameter bounds, px) of the positives.
@@ -83,11 +84,6 @@ fn random_scene(rng: &mut rand_pcg::Pcg64, seed: u64) -> (Scene, PlacedTarget) {
         0.096 / 8.0,
     );
     (room, target)
-}
-
-/// Whether a candidate centred on `c` lies on a circle of centre `tc`, diameter `d`.
-fn on(c: [f64; 2], tc: [f64; 2], d: f64) -> bool {
-    (tc[0] - c[0]).hypot(tc[1] - c[1]) <= 1.5f64.max(0.15 * d)
 }
 
 /// The label of a candidate at `c` of a marker-free render whose clutter drew `round`:
