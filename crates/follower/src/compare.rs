@@ -106,19 +106,6 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Runs `follower compare`.
 pub fn run(args: &CompareArgs) -> Result<(), CliError> {
     let text = std::fs::read_to_string(args.eval.join("truth.jsonl"))
@@ -247,7 +234,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             judged(format!("{:.1}", s.judged as f64 / frames_n)),
             judged(s.rejected_true.to_string()),
             judged(s.rejected_false.to_string()),
-            median(&mut s.times_us)
+            crate::bench::summarize(&mut s.times_us).map_or(f64::NAN, |(median, ..)| median)
         );
         if !with_classifier {
             filters.push((name, s.all_verdicts));

@@ -119,3 +119,16 @@ pub enum MotorError {
     #[error("the motor safety thread has exited")]
     GuardGone,
 }
+
+impl MotorError {
+    /// Pin `p` could not be opened (every pin opened before it is stopped and released).
+    pub fn pin_open(p: &crate::plan::PlannedPin, source: BoxError) -> Self {
+        MotorError::Pin {
+            key: p.key,
+            bcm: p.bcm,
+            action: PinAction::Open,
+            all_stopped: true,
+            source,
+        }
+    }
+}

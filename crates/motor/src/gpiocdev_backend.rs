@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 use gpiocdev::line::{Offset, Value};
 use gpiocdev::Request;
 
-use crate::error::{BoxError, PinAction};
+use crate::error::BoxError;
 use crate::hbridge::HBridge;
 use crate::plan::{PinKey, PinOutput, PinPlan, PlannedPin, PwmLayout, PwmMode};
 use crate::MotorError;
@@ -454,16 +454,6 @@ pub struct CdevBoard {
     pub warnings: Vec<OpenWarning>,
 }
 
-fn open_error(p: &PlannedPin, source: BoxError) -> MotorError {
-    MotorError::Pin {
-        key: p.key,
-        bcm: p.bcm,
-        action: PinAction::Open,
-        all_stopped: true,
-        source,
-    }
-}
-
 fn backend_error(e: GpiocdevError) -> MotorError {
     MotorError::Backend {
         driver: "gpiocdev",
@@ -487,7 +477,7 @@ fn assign(
         let channel = match p.output {
             PinOutput::HardwarePwm { channel } if pwm_chip_exists => Some(channel),
             PinOutput::HardwarePwm { .. } if options.pwm_mode == PwmMode::Hardware => {
-                return Err(open_error(
+                return Err(MotorError::pin_open(
                     p,
                     Box::new(GpiocdevError::Sysfs {
                         path: options.pwm_chip.clone(),
@@ -530,7 +520,7 @@ pub fn open(plan: &PinPlan, options: &GpiocdevOptions) -> Result<CdevBoard, Moto
         .map(|(p, _)| p)
         .collect();
     if let Some(p) = line_pins.iter().find(|p| u32::from(p.bcm) >= lines) {
-        return Err(open_error(
+        return Err(MotorError::pin_open(
             p,
             Box::new(GpiocdevError::NoSuchLine {
                 chip: options.chip.clone(),
@@ -557,7 +547,7 @@ pub fn open(plan: &PinPlan, options: &GpiocdevOptions) -> Result<CdevBoard, Moto
         match (p.output, channel) {
             (_, Some(ch)) => {
                 let pwm = SysfsPwm::open(&options.pwm_chip, *ch, frequency_hz, options.export_wait)
-                    .map_err(|e| open_error(p, Box::new(e)))?;
+                    .map_err(|e| MotorError::pin_open(p, Box::new(e)))?;
                 pwm_pins.push((p.bcm, CdevPwm::Sysfs(pwm)));
             }
             (PinOutput::Digital, None) => digital_pins.push((
@@ -569,7 +559,7 @@ pub fn open(plan: &PinPlan, options: &GpiocdevOptions) -> Result<CdevBoard, Moto
             )),
             (_, None) => {
                 let soft = SoftPwm::spawn(Arc::clone(&request), offset, frequency_hz)
-                    .map_err(|e| open_error(p, Box::new(e)))?;
+                    .map_err(|e| MotorError::pin_open(p, Box::new(e)))?;
                 pwm_pins.push((p.bcm, CdevPwm::Software(soft)));
             }
         }

@@ -248,13 +248,6 @@ where
         mut make_pwm: impl FnMut(&crate::plan::PlannedPin) -> Result<P, BoxError>,
         mut make_digital: impl FnMut(&crate::plan::PlannedPin) -> Result<D, BoxError>,
     ) -> Result<Self, MotorError> {
-        let open_err = |p: &crate::plan::PlannedPin, source: BoxError| MotorError::Pin {
-            key: p.key,
-            bcm: p.bcm,
-            action: PinAction::Open,
-            all_stopped: true,
-            source,
-        };
         let missing = |side: Side, role: PinRole| MotorError::InvalidPlan {
             issues: vec![crate::plan::PlanIssue {
                 key: crate::plan::PlanKey::Pin(PinKey {
@@ -270,7 +263,7 @@ where
             let p = plan
                 .side_pin(side, role)
                 .ok_or_else(|| missing(side, role))?;
-            let pin = make_pwm(p).map_err(|e| open_err(p, e))?;
+            let pin = make_pwm(p).map_err(|e| MotorError::pin_open(p, e))?;
             Ok(Labeled {
                 pin,
                 key: p.key,
@@ -278,7 +271,7 @@ where
             })
         };
         let mut digital = |p: &crate::plan::PlannedPin| -> Result<Labeled<D>, MotorError> {
-            let pin = make_digital(p).map_err(|e| open_err(p, e))?;
+            let pin = make_digital(p).map_err(|e| MotorError::pin_open(p, e))?;
             Ok(Labeled {
                 pin,
                 key: p.key,

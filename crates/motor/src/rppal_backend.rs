@@ -176,7 +176,7 @@ pub fn open(plan: &PinPlan) -> Result<RppalBoard, MotorError> {
     let mut take = |p: &PlannedPin| -> Result<RppalOutputPin, MotorError> {
         let pin = gpio
             .get(p.bcm)
-            .map_err(|e| open_error(p, Box::new(RppalError::from(e))))?;
+            .map_err(|e| MotorError::pin_open(p, Box::new(RppalError::from(e))))?;
         if pin.read() == Level::High {
             warnings.push(HighAtOpen {
                 key: p.key,
@@ -201,7 +201,7 @@ pub fn open(plan: &PinPlan) -> Result<RppalBoard, MotorError> {
                             true,
                         )?)
                     })
-                    .map_err(|e| open_error(p, Box::new(e)))?;
+                    .map_err(|e| MotorError::pin_open(p, Box::new(e)))?;
                 pwm_pins.push((p.bcm, RppalPwm::Hardware(pwm)));
             }
             PinOutput::SoftwarePwm => {
@@ -230,16 +230,6 @@ fn take_from<T>(list: &mut Vec<(u8, T)>, bcm: u8) -> Result<T, BoxError> {
 #[derive(Debug, thiserror::Error)]
 #[error("BCM {0} was not opened for this role")]
 pub struct NotOpened(pub u8);
-
-fn open_error(p: &PlannedPin, source: BoxError) -> MotorError {
-    MotorError::Pin {
-        key: p.key,
-        bcm: p.bcm,
-        action: crate::error::PinAction::Open,
-        all_stopped: true,
-        source,
-    }
-}
 
 #[cfg(test)]
 mod tests {
