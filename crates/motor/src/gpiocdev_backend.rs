@@ -29,7 +29,6 @@ use std::time::{Duration, Instant};
 use gpiocdev::line::{Offset, Value};
 use gpiocdev::Request;
 
-use crate::error::BoxError;
 use crate::hbridge::HBridge;
 use crate::plan::{PinKey, PinOutput, PinPlan, PlannedPin, PwmLayout, PwmMode};
 use crate::MotorError;
@@ -77,9 +76,6 @@ pub enum GpiocdevError {
         /// The line.
         offset: Offset,
     },
-    /// A plan pin that was not opened (an internal inconsistency, reported, not a panic).
-    #[error("line {0} was not opened for this role")]
-    NotOpened(Offset),
 }
 
 impl embedded_hal::digital::Error for GpiocdevError {
@@ -566,17 +562,10 @@ pub fn open(plan: &PinPlan, options: &GpiocdevOptions) -> Result<CdevBoard, Moto
     }
     let driver = HBridge::from_plan(
         plan,
-        |p| take_from(&mut pwm_pins, p.bcm),
-        |p| take_from(&mut digital_pins, p.bcm),
+        |p| crate::hbridge::take_opened(&mut pwm_pins, p.bcm),
+        |p| crate::hbridge::take_opened(&mut digital_pins, p.bcm),
     )?;
     Ok(CdevBoard { driver, warnings })
-}
-
-fn take_from<T>(list: &mut Vec<(u8, T)>, bcm: u8) -> Result<T, BoxError> {
-    list.iter()
-        .position(|(b, _)| *b == bcm)
-        .map(|i| list.swap_remove(i).1)
-        .ok_or_else(|| Box::new(GpiocdevError::NotOpened(u32::from(bcm))) as BoxError)
 }
 
 #[cfg(test)]

@@ -23,6 +23,21 @@ use crate::error::{BoxError, PinAction};
 use crate::plan::{Board, PinKey, PinPlan, PinRole};
 use crate::{DifferentialCommand, MotorDriver, MotorError, Side, StopMode};
 
+/// A plan pin that a backend did not open (an internal inconsistency, reported rather than
+/// a panic).
+#[derive(Debug, thiserror::Error)]
+#[error("BCM {0} was not opened for this role")]
+pub struct NotOpened(pub u8);
+
+/// Takes the pin opened for BCM `bcm` out of a backend's `(bcm, pin)` list.
+#[cfg_attr(not(any(feature = "rppal", feature = "gpiocdev")), allow(dead_code))]
+pub(crate) fn take_opened<T>(list: &mut Vec<(u8, T)>, bcm: u8) -> Result<T, BoxError> {
+    list.iter()
+        .position(|(b, _)| *b == bcm)
+        .map(|i| list.swap_remove(i).1)
+        .ok_or_else(|| Box::new(NotOpened(bcm)) as BoxError)
+}
+
 /// A pin with its place in the plan, for error reports.
 #[derive(Debug)]
 pub struct Labeled<T> {

@@ -18,7 +18,6 @@ use rppal::gpio::{Gpio, Level, OutputPin as RppalOutputPin};
 use rppal::pwm::{Channel, Polarity, Pwm};
 use rppal::system::{DeviceInfo, SoC};
 
-use crate::error::BoxError;
 use crate::hbridge::HBridge;
 use crate::plan::{PinKey, PinOutput, PinPlan, PlannedPin, PwmLayout};
 use crate::MotorError;
@@ -213,23 +212,13 @@ pub fn open(plan: &PinPlan) -> Result<RppalBoard, MotorError> {
     }
     let driver = HBridge::from_plan(
         plan,
-        |p| take_from(&mut pwm_pins, p.bcm),
-        |p| take_from(&mut digital_pins, p.bcm),
+        |p| crate::hbridge::take_opened(&mut pwm_pins, p.bcm),
+        |p| crate::hbridge::take_opened(&mut digital_pins, p.bcm),
     )?;
     Ok(RppalBoard { driver, warnings })
 }
 
-fn take_from<T>(list: &mut Vec<(u8, T)>, bcm: u8) -> Result<T, BoxError> {
-    list.iter()
-        .position(|(b, _)| *b == bcm)
-        .map(|i| list.swap_remove(i).1)
-        .ok_or_else(|| Box::new(NotOpened(bcm)) as BoxError)
-}
-
-/// A plan pin that was not opened (an internal inconsistency, reported rather than a panic).
-#[derive(Debug, thiserror::Error)]
-#[error("BCM {0} was not opened for this role")]
-pub struct NotOpened(pub u8);
+pub use crate::hbridge::NotOpened;
 
 #[cfg(test)]
 mod tests {
