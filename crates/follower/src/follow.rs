@@ -197,3 +197,26 @@ impl Guidance {
         }
     }
 }
+
+/// One frame in simulated time, as `step` and `sim` run it: perception in the tracker's
+/// window, the observation, the control cycle at `t`, and the shaper. Returns the look, the
+/// cycle and the duty the shaper wrote (stop before it has written any).
+pub fn lockstep(
+    perception: &mut Perception,
+    guidance: &mut Guidance,
+    shaper: &mut Shaper,
+    view: &GrayView<'_>,
+    t: Duration,
+) -> Result<(Look, Cycle, DifferentialCommand), CliError> {
+    let region = guidance
+        .tracker_mut()
+        .region(t, view.width(), view.height());
+    let look = perception.look(view, region)?;
+    if let Some(seen) = &look.seen {
+        guidance.observe(seen, t);
+    }
+    let cycle = guidance.cycle(t);
+    shaper.step(cycle.command, t);
+    let duty = shaper.last_written().unwrap_or(DifferentialCommand::STOP);
+    Ok((look, cycle, duty))
+}

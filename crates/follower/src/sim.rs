@@ -3,7 +3,7 @@
 //! A scenario (built in, or a TOML file: `docs/simulation.md`) moves the marker along a path;
 //! a simulated differential-drive robot (`follower_sim::robot`) carries the camera. Each
 //! frame period of simulated time, the robot's camera view is rendered with the scene
-//! renderer and run through the very pipeline `follower step` runs, in the same order —
+//! renderer and run through the very pipeline `follower step` runs (`follow::lockstep`) —
 //! perception on the tracker's window, `guidance.observe`, `guidance.cycle`, the motor
 //! shaper — with time taken from the frame's timestamp, never the wall clock; the shaped duty
 //! then drives the simulated motors for the next period. At the end it prints one JSON
@@ -18,7 +18,6 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use follower_motor::DifferentialCommand;
 use follower_sim::closed_loop::{ClosedLoop, Truth};
 use follower_sim::metrics::{Metrics, MetricsRecorder, Sample};
 use follower_sim::scenario::{Scenario, BUILTIN, DEFAULT_SCENARIO};
@@ -27,7 +26,7 @@ use serde::Serialize;
 
 use crate::cli::SimArgs;
 use crate::error::CliError;
-use crate::follow::{Guidance, Perception};
+use crate::follow::{lockstep, Guidance, Perception};
 use crate::output::round;
 use crate::setup::Setup;
 
@@ -167,15 +166,8 @@ pub fn simulate(setup: &Setup, scenario: Scenario) -> Result<Run, CliError> {
         let t = Duration::from_micros(world.t_us());
         let view = image.view();
         let started = Instant::now();
-        let region = guidance.tracker_mut().region(t, image.width, image.height);
-        let look = perception.look(&view, region)?;
-        if let Some(seen) = &look.seen {
-            guidance.observe(seen, t);
-        }
-        let cycle = guidance.cycle(t);
-        shaper.step(cycle.command, t);
+        let (look, cycle, duty) = lockstep(&mut perception, &mut guidance, &mut shaper, &view, t)?;
         look_ms.push(started.elapsed().as_secs_f64() * 1e3);
-        let duty = shaper.last_written().unwrap_or(DifferentialCommand::STOP);
         let tracked = cycle.track.is_some();
         let detected = look.seen.is_some();
         recorder.record(&sample(&truth, world.dt_s(), tracked, detected));

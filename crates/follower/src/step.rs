@@ -13,12 +13,11 @@ use std::io::{self, BufWriter, Read, Write};
 use std::time::Duration;
 
 use follower_detector::GrayView;
-use follower_motor::DifferentialCommand;
 use serde::Serialize;
 
 use crate::cli::StepArgs;
 use crate::error::CliError;
-use crate::follow::{Guidance, Perception};
+use crate::follow::{lockstep, Guidance, Perception};
 use crate::output::{io_error, round};
 use crate::setup::Setup;
 
@@ -144,20 +143,14 @@ pub fn bridge(setup: &Setup, input: &mut impl Read, out: &mut impl Write) -> Res
             Ok(v) => v,
             Err(e) => break End::Bad(e.to_string()),
         };
-        let region = guidance.tracker_mut().region(t, w, h);
-        let look = match perception.look(&view, region) {
-            Ok(look) => look,
-            Err(e) => {
-                write_line(out, &StepLine::stop(t_us))?;
-                return Err(e);
-            }
-        };
-        if let Some(seen) = &look.seen {
-            guidance.observe(seen, t);
-        }
-        let cycle = guidance.cycle(t);
-        shaper.step(cycle.command, t);
-        let duty = shaper.last_written().unwrap_or(DifferentialCommand::STOP);
+        let (look, cycle, duty) =
+            match lockstep(&mut perception, &mut guidance, &mut shaper, &view, t) {
+                Ok(frame) => frame,
+                Err(e) => {
+                    write_line(out, &StepLine::stop(t_us))?;
+                    return Err(e);
+                }
+            };
         write_line(
             out,
             &StepLine {
