@@ -10,7 +10,6 @@ use follower_control::{
     ControlInput, ControlOutput, Controller, Observation, Region, TrackEstimate, Tracker,
 };
 use follower_detector::{Detection, Detector, GrayView};
-use follower_motor::config::MotorSetup;
 use follower_motor::plan::PwmLayout;
 use follower_motor::shaping::{Mixer, Shaper, ShapingConfig};
 use follower_motor::DifferentialCommand;
@@ -148,10 +147,7 @@ pub struct Guidance {
 impl Guidance {
     /// Guidance with `setup`'s `[tracking]`, `[control]` and `[motors]` settings.
     pub fn new(setup: &Setup) -> Result<Self, CliError> {
-        let motors: MotorSetup = setup
-            .motors
-            .build(PwmLayout::Bcm283x)
-            .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))?;
+        let motors = setup.motor_setup(PwmLayout::Bcm283x)?;
         Ok(Self {
             tracker: Tracker::new(setup.tracking).map_err(CliError::usage)?,
             controller: Controller::new(setup.control).map_err(CliError::usage)?,

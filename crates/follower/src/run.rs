@@ -172,9 +172,7 @@ fn open_board(setup: &Setup) -> Result<Box<dyn MotorDriver + Send>, CliError> {
         }
         (None, Backend::Gpiocdev) => follower_motor::gpiocdev_backend::detect_layout(),
     };
-    let built = m
-        .build(layout)
-        .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))?;
+    let built = setup.motor_setup(layout)?;
     for (key, w) in built.warnings() {
         tracing::warn!("motors: {key}: {w}");
     }
@@ -333,9 +331,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let perception = Perception::new(&setup)?;
     let guidance = Guidance::new(&setup)?;
     let guard_config = setup
-        .motors
-        .build(follower_motor::plan::PwmLayout::Bcm283x)
-        .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))?
+        .motor_setup(follower_motor::plan::PwmLayout::Bcm283x)?
         .guard;
 
     let stop = Arc::new(AtomicBool::new(false));

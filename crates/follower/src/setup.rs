@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use follower_control::{ControlConfig, TrackerConfig};
 use follower_detector::classifier::{Classifier, Model};
 use follower_detector::{Detector, DetectorConfig, Intrinsics};
-use follower_motor::config::MotorsConfig;
+use follower_motor::config::{MotorSetup, MotorsConfig};
+use follower_motor::plan::PwmLayout;
 use follower_pose::{CameraModel, PoseEstimator, PoseModel};
 
 use crate::cli::{Backend, ClassifierArg, DetectorArgs};
@@ -209,6 +210,14 @@ impl Setup {
         })?;
         PoseEstimator::new(camera, self.marker_size_m, self.pose_model.clone())
             .map_err(CliError::usage)
+    }
+
+    /// `[motors]` built for the Pi's PWM pin `layout`: a problem is a usage error naming its
+    /// key (every motor path checks the section this way before a motor is touched).
+    pub fn motor_setup(&self, layout: PwmLayout) -> Result<MotorSetup, CliError> {
+        self.motors
+            .build(layout)
+            .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))
     }
 
     /// Warns once on stderr if frames are not the size the configured camera is for.
