@@ -185,7 +185,9 @@ impl Config {
                         "marker" => strip_unknown::<RawMarker>(&mut t, name, &mut issues),
                         "pose" => strip_unknown::<RawPose>(&mut t, name, &mut issues),
                         "capture" => strip_unknown::<RawCapture>(&mut t, name, &mut issues),
-                        _ => strip_unknown::<RawDetector>(&mut t, name, &mut issues),
+                        "detector" => strip_unknown::<RawDetector>(&mut t, name, &mut issues),
+                        // Checked key by key by config_follow.
+                        _ => {}
                     }
                     t
                 }
@@ -205,19 +207,8 @@ impl Config {
             section("pose"),
             section("capture"),
         );
-        let mut plain = |name: &str| match table.remove(name) {
-            None => toml::Table::new(),
-            Some(toml::Value::Table(t)) => t,
-            Some(other) => {
-                issues.push(ConfigIssue::new(
-                    name,
-                    format!("must be a table ([{name}]), got {}", other.type_str()),
-                ));
-                toml::Table::new()
-            }
-        };
         let (tracking_t, control_t, motors_t) =
-            (plain("tracking"), plain("control"), plain("motors"));
+            (section("tracking"), section("control"), section("motors"));
         let tracking = config_follow::tracking(tracking_t, &mut issues);
         let (control, control_rate_hz) = config_follow::control(control_t, &mut issues);
         let motors = config_follow::motors(motors_t, &mut issues);
