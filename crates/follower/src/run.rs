@@ -433,9 +433,6 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
                 "cycle"
             );
             if let Some(wd) = notifier.watchdog {
-                let since_frame = t.saturating_sub(Duration::from_micros(
-                    shared.last_frame_us.load(Ordering::Relaxed),
-                ));
                 if ready_sent && since_frame < wd && last_ping.elapsed() >= wd / 2 {
                     notifier.send(&[sd_notify::NotifyState::Watchdog]);
                     last_ping = Instant::now();
