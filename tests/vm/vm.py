@@ -134,7 +134,6 @@ class Apt:
             log(f"apt-get update ({mirror}: {release} {KERNEL_SUITE})")
             run(["apt-get", "-q", "update"], env=self.env, stdout=subprocess.DEVNULL)
             stamp.touch()
-        self.mirror = mirror
 
     def show(self, spec):
         r = subprocess.run(["apt-cache", "show", "--no-all-versions", spec], env=self.env,
@@ -348,11 +347,9 @@ def initramfs(follower, init, mods, work):
     for d in ["dev", "proc", "sys", "tmp", "bin", "modules"]:
         made.add(d)
         arc.dir(d)
-    stripped = {}
     for name, src in [("init", init), ("bin/follower", follower)]:
         out = work / Path(name).name
         run(["strip", "-o", str(out), str(src)])
-        stripped[name] = out
         arc.file(name, out.read_bytes(), 0o100755)
     libs = set()
     for src in [init, follower]:
@@ -361,7 +358,6 @@ def initramfs(follower, init, mods, work):
         rel = str(lib).lstrip("/")
         parents(rel)
         arc.file(rel, lib.resolve().read_bytes(), 0o100755)
-        # /lib64 -> usr/lib64 style paths resolve through the real file's name too.
     for f in sorted(mods.iterdir()):
         arc.file(f"modules/{f.name}", f.read_bytes())
     image = work / "initramfs.cpio"
