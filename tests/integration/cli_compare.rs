@@ -95,3 +95,44 @@ fn compare_without_truth_is_a_usage_error() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("truth.jsonl"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_closed_pipe_ends_compare_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    let eval = dir.path().join("eval");
+    let o = run([
+        "render".as_ref(),
+        "--out".as_ref(),
+        eval.as_os_str(),
+        "--count".as_ref(),
+        "3".as_ref(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut child = crate::follower()
+        .arg("compare")
+        .arg("--eval")
+        .arg(&eval)
+        .args(["--repeat", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The read end is dropped here, as `| head -c 16` would.
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(first.starts_with(b"| configuration"));
+}

@@ -24,8 +24,7 @@ pub fn run(args: &CamerasArgs) -> Result<(), CliError> {
     } else {
         human(&devices, dir)
     };
-    print!("{text}");
-    Ok(())
+    crate::output::print_line(text.trim_end_matches('\n'))
 }
 
 fn size_text(s: &FrameSizeInfo) -> String {

@@ -48,7 +48,7 @@ pub fn run(args: &CheckConfigArgs) -> Result<(), CliError> {
         ),
     };
     let motors = format!("{:?}", config.motors.driver).to_lowercase();
-    println!(
+    crate::output::print_line(&format!(
         "{}: ok (detector preset {} with threshold {threshold}, shape {shape}; marker {} m; {camera}; {pose}; follow {} m, stop under {} m, lost after {} s; motors {motors})",
         args.file.display(),
         config.preset.name(),
@@ -56,6 +56,6 @@ pub fn run(args: &CheckConfigArgs) -> Result<(), CliError> {
         config.control.follow_distance_m,
         config.control.min_distance_m,
         config.tracking.lost_timeout_s,
-    );
+    ))?;
     Ok(())
 }

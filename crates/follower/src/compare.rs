@@ -137,12 +137,12 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         frames.push(f);
     }
     let classifier = load_classifier(args.classifier_model.as_deref())?;
-    println!(
+    crate::output::print_line(
         "| configuration | TP | TN | FP | FN | detected | centre error px (mean) \
          | TL diameter error px (mean abs) | candidates per frame (mean) | judged per frame \
-         (mean) | rejected on a truth circle | rejected on none | median time per frame µs |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+         (mean) | rejected on a truth circle | rejected on none | median time per frame µs |",
+    )?;
+    crate::output::print_line("|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
     let mut filters = Vec::new();
     for (name, backend, with_classifier) in [
         ("cc", Backend::ConnectedComponents, false),
@@ -221,7 +221,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         let frames_n = truth.len().max(1) as f64;
         // The classifier's columns, "-" without it.
         let judged = |v: String| if with_classifier { v } else { "-".to_string() };
-        println!(
+        crate::output::print_line(&format!(
             "| {name} | {} | {} | {} | {} | {:.1}% | {:.2} | {:.2} | {:.1} | {} | {} | {} | {:.0} |",
             s.tp,
             s.tn,
@@ -235,26 +235,26 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             judged(s.rejected_true.to_string()),
             judged(s.rejected_false.to_string()),
             crate::bench::summarize(&mut s.times_us).map_or(f64::NAN, |(median, ..)| median)
-        );
+        ))?;
         if !with_classifier {
             filters.push((name, s.all_verdicts));
         }
     }
-    println!();
-    println!(
+    crate::output::print_line("")?;
+    crate::output::print_line(
         "| classifier on every candidate of | candidates on a truth circle | kept | other \
-         candidates | removed |"
-    );
-    println!("|---|---|---|---|---|");
+         candidates | removed |",
+    )?;
+    crate::output::print_line("|---|---|---|---|---|")?;
     for (name, [[other_removed, other_kept], [true_lost, true_kept]]) in filters {
         let pct = |a: usize, b: usize| 100.0 * a as f64 / (a + b).max(1) as f64;
-        println!(
+        crate::output::print_line(&format!(
             "| {name} | {} | {:.1}% | {} | {:.1}% |",
             true_lost + true_kept,
             pct(true_kept, true_lost),
             other_removed + other_kept,
             pct(other_removed, other_kept)
-        );
+        ))?;
     }
     Ok(())
 }

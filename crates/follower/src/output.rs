@@ -39,6 +39,15 @@ impl JsonLines {
     }
 }
 
+/// Writes `line` and a newline to stdout, flushed (for the tables `compare` and `train`
+/// print as they go); a closed pipe is a quiet end ([`io_error`]).
+pub fn print_line(line: &str) -> Result<(), CliError> {
+    let mut out = io::stdout().lock();
+    writeln!(out, "{line}")
+        .and_then(|()| out.flush())
+        .map_err(io_error)
+}
+
 /// Maps a write error on stdout: a closed pipe is a quiet end, anything else a failure.
 pub fn io_error(e: io::Error) -> CliError {
     if e.kind() == io::ErrorKind::BrokenPipe {

@@ -288,16 +288,16 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
     };
     let (tk, to, tv) = accuracy(&train);
     let (vk, vo, vv) = accuracy(&valid);
-    println!("| method | training accuracy | validation accuracy |");
-    println!("|---|---|---|");
-    println!(
+    crate::output::print_line("| method | training accuracy | validation accuracy |")?;
+    crate::output::print_line("|---|---|---|")?;
+    crate::output::print_line(&format!(
         "| {svms} SVMs + {k}-NN (circle if >= {} of {k} votes) | {tk:.1}% | {vk:.1}% |",
         model.min_votes
-    );
-    println!("| one combined SVM | {to:.1}% | {vo:.1}% |");
-    println!("| SVM voting | {tv:.1}% | {vv:.1}% |");
-    println!();
-    println!(
+    ))?;
+    crate::output::print_line(&format!("| one combined SVM | {to:.1}% | {vo:.1}% |"))?;
+    crate::output::print_line(&format!("| SVM voting | {tv:.1}% | {vv:.1}% |"))?;
+    crate::output::print_line("")?;
+    crate::output::print_line(&format!(
         "SVM + k-NN at the operating point: circles kept {:.1}% (training) / {:.1}% \
          (validation), non-circles removed {:.1}% / {:.1}%; model: {} training vectors, \
          trained in {:.0} s",
@@ -307,7 +307,7 @@ pub fn run(args: &super::TrainArgs) -> Result<(), CliError> {
         recall(&valid, false),
         model.labels.len(),
         started.elapsed().as_secs_f64()
-    );
+    ))?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("creating {}", dir.display()))
