@@ -2,7 +2,7 @@
 //! reused frame, the YUV420 pipe parser (in memory and through a real child process), raw
 //! recording replay, the reconnecting wrapper, and the latest-frame hand-off.
 //!
-//! `follower_sim::alloc_count`'s counting allocator counts the allocations of this thread only,
+//! `follower_scene::alloc_count`'s counting allocator counts the allocations of this thread only,
 //! so other threads (the test harness, the child's stderr reader) do not disturb the count.
 
 mod support;
@@ -16,7 +16,7 @@ use follower_capture::picam::{PicamConfig, PicamSource, StreamRead, Yuv420Stream
 use follower_capture::rawfile::{RawSource, RawWriter};
 use follower_capture::reconnect::{Backoff, Reconnecting};
 use follower_capture::{Frame, FrameSource};
-use follower_sim::alloc_count::{count_allocations, Counting};
+use follower_scene::alloc_count::{count_allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

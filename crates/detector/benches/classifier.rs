@@ -9,7 +9,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughpu
 use follower_detector::classifier::{features, Classifier, Model, FEATURES, MAX_SVMS};
 use follower_detector::filter::Candidate;
 use follower_detector::{Detector, DetectorConfig, GrayView};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 /// The shipped model.
 const MODEL: &[u8] = include_bytes!("../../../config/circle-classifier.bin");

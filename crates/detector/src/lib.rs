@@ -17,9 +17,9 @@
 //! 5. [`recognize`]: pair hypotheses from design.md's pair table, prediction of the other
 //!    circles through the fitted map, verification, chirality, role assignment.
 //!
-//! Beside them: [`marker`] (the marker's exact geometry), [`geometry`] (the small fixed-size
-//! maps recognition fits), [`pinhole`] (the camera intrinsics its neighbours share), and the
-//! input and output types ([`GrayView`], [`Detection`]). `docs/detector.md` explains the
+//! Beside them: [`geometry`] (the small fixed-size maps recognition fits) and the output type
+//! ([`Detection`]). The marker's geometry ([`marker`]), the input image ([`GrayView`]) and the
+//! camera intrinsics ([`Intrinsics`]) come from `follower-core`, re-exported here. `docs/detector.md` explains the
 //! method, the settings and the measured figures.
 //!
 //! ```
@@ -39,11 +39,8 @@ pub mod error;
 pub mod filter;
 pub mod geometry;
 pub mod hough;
-pub mod image;
 pub mod label;
-pub mod marker;
 pub mod morphology;
-pub mod pinhole;
 pub mod recognize;
 pub mod threshold;
 
@@ -52,10 +49,11 @@ mod testutil;
 
 pub use config::{Backend, DetectorConfig, ShapeMode, ThresholdMode};
 pub use detection::{CircleObservation, Detection, Fit};
-pub use error::{ConfigError, ImageError};
-pub use image::GrayView;
-pub use marker::Role;
-pub use pinhole::Intrinsics;
+pub use error::ConfigError;
+// The shared vocabulary lives in `follower-core`; re-exported so that a user of the detector
+// alone names one crate.
+pub use follower_core::{image, marker, pinhole};
+pub use follower_core::{GrayView, ImageError, Intrinsics, Role};
 
 use filter::{Candidate, CandidateFilter};
 use label::Labeler;

@@ -1,7 +1,7 @@
 //! The detector is allocation-free in steady state (design.md): once it has seen a set of
 //! frames of one size, detecting on frames of that size again allocates nothing.
 //!
-//! `follower_sim::alloc_count`'s counting allocator counts the allocations of this thread
+//! `follower_scene::alloc_count`'s counting allocator counts the allocations of this thread
 //! only. The frames are drawn here (the scene renderer would hand over its own copy of the
 //! detector's types, since `follower-sim` depends on this crate): the marker's white
 //! square with its four discs at design.md's geometry, through an affine map (rotated, and
@@ -10,7 +10,7 @@
 
 use follower_detector::marker::CIRCLES;
 use follower_detector::{Detection, Detector, DetectorConfig, Fit, GrayView};
-use follower_sim::alloc_count::{count_allocations, Counting};
+use follower_scene::alloc_count::{count_allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 
 use follower_detector::{Detector, DetectorConfig, GrayView};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 use rand::{Rng, SeedableRng};
 
 fn main() {

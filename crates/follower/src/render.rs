@@ -20,7 +20,7 @@ use std::fs;
 use std::path::Path;
 
 use anyhow::Context;
-use follower_sim::{Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene};
+use follower_scene::{Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::ImageEncoder;
 use serde::Serialize;
@@ -182,7 +182,7 @@ fn truth_line(name: String, t: f64, frame: &Rendered) -> TruthLine {
     }
 }
 
-fn save_png(path: &Path, img: &follower_sim::GrayImage) -> anyhow::Result<()> {
+fn save_png(path: &Path, img: &follower_scene::GrayImage) -> anyhow::Result<()> {
     let (w, h) = (u32::try_from(img.width)?, u32::try_from(img.height)?);
     let buf = image::GrayImage::from_raw(w, h, img.data.clone())
         .context("rendered image has an inconsistent size")?;

@@ -18,10 +18,10 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use follower_scene::Camera;
 use follower_sim::closed_loop::{ClosedLoop, Truth};
 use follower_sim::metrics::{Metrics, MetricsRecorder, Sample};
 use follower_sim::scenario::{Scenario, BUILTIN, DEFAULT_SCENARIO};
-use follower_sim::Camera;
 use serde::Serialize;
 
 use crate::cli::SimArgs;

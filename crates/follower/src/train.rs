@@ -3,7 +3,7 @@
 //!
 //! Positives are the candidates (of both backends) that lie on a visible circle of a rendered
 //! marker, and those of marker-free renders that lie on a single dark dot the clutter drew
-//! (`follower_sim::Scene::background_round_shapes`), labelled by size subclass (diameter
+//! (`follower_scene::Scene::background_round_shapes`), labelled by size subclass (diameter
 //! under 10, 10 to 20, 20 to 35, 35 px and over). Negatives are the other candidates of the
 //! marker-free renders; candidates near the centre of a clutter ellipse or of a disc of a
 //! black blob are left out (they may rightly look round). The renders vary pose (tilt to 60

@@ -7,7 +7,7 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use follower_detector::{Detection, Detector, DetectorConfig, Intrinsics};
 use follower_pose::{CameraModel, PoseEstimator, PoseModel};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 /// Detections of the marker at 0.5..2 m, tilted; `at_edge` puts its centre past the right
 /// edge so that only two circles are seen.

@@ -4,8 +4,8 @@
 
 use follower_detector::{Detection, Detector, DetectorConfig, Intrinsics};
 use follower_pose::{BearingTable, CameraModel, PoseEstimator, PoseModel, ThesisModel};
-use follower_sim::alloc_count::{count_allocations, Counting};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::alloc_count::{count_allocations, Counting};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

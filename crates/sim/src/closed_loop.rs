@@ -14,7 +14,8 @@
 use crate::robot::{Robot, RobotParams};
 use crate::scenario::{MarkerWalker, Scenario};
 use crate::world::{self, CameraMount, MarkerPlacement, Pose2};
-use crate::{Background, Camera, Effects, GrayImage, PlacedTarget, Scene, SimError};
+use crate::SimError;
+use follower_scene::{Background, Camera, Effects, GrayImage, PlacedTarget, Scene};
 
 /// The largest tilt at which the marker still counts as visible, degrees (the detector's
 /// specified range).
@@ -88,7 +89,7 @@ impl ClosedLoop {
         let robot = Robot::new(
             params,
             scenario.robot_start(),
-            crate::scene::sub_seed(seed, 1),
+            follower_scene::sub_seed(seed, 1),
         )?;
         let room = Scene::new(camera)
             .with_background(Background::Clutter { density: 1.0 })
@@ -197,7 +198,7 @@ impl ClosedLoop {
         let mut scene = Scene::new(self.camera)
             .with_background(self.background.clone())
             .with_effects(Effects::typical())
-            .with_seed(crate::scene::sub_seed(
+            .with_seed(follower_scene::sub_seed(
                 self.scenario.seed(),
                 2 + self.frame as u64,
             ));

@@ -8,11 +8,11 @@
 //!
 //! The marker is a vertical print whose centre is `height_m` above the floor; its printed
 //! face looks along `facing_rad` (the outward normal of the print, horizontal). Camera frame
-//! and target axes are [`crate::scene::pose`]'s: camera x right, y down, z forward; target x
+//! and target axes are [`follower_scene::pose`]'s: camera x right, y down, z forward; target x
 //! right and y down along the print, z into the print.
 
-use crate::scene::math::{self, Mat3};
-use crate::MarkerPose;
+use follower_scene::math::{self, Mat3};
+use follower_scene::MarkerPose;
 
 /// A position and heading on the floor.
 #[derive(Clone, Copy, Debug, PartialEq)]

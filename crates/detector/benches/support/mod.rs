@@ -1,7 +1,7 @@
 //! Frames shared by the detector's benchmarks (`stages` and `hough`).
 
 use follower_detector::GrayView;
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 /// Eight cluttered frames: the marker at 0.5..2.5 m, tilted and rolled, some blurred.
 pub fn frames() -> Vec<(usize, usize, Vec<u8>)> {

@@ -5,7 +5,7 @@ use follower_detector::classifier::{
     features, svm_decision, Classifier, Model, FEATURES, MAX_SVMS,
 };
 use follower_detector::{Backend, Detector, DetectorConfig};
-use follower_sim::{
+use follower_scene::{
     Background, Effects, MarkerPose, PlacedTarget, RoundKind, RoundShape, Scene, Target,
 };
 use linfa::prelude::*;

@@ -4,7 +4,7 @@
 //! convention: OpenCV, the centre of the top-left pixel is (0, 0), so pixel `(i, j)` covers
 //! `[i - 0.5, i + 0.5] x [j - 0.5, j + 0.5]`. No lens distortion.
 
-use follower_detector::Intrinsics;
+use follower_core::Intrinsics;
 
 use super::math::Mat3;
 

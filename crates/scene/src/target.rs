@@ -2,11 +2,11 @@
 //!
 //! Coordinates are target units, x right and y down along the print, origin at the top-left
 //! corner of the printed area (for the marker, the 8 x 8 square of
-//! [`follower_detector::marker`]). The paper may extend beyond the printed area by a margin.
+//! [`follower_core::marker`]). The paper may extend beyond the printed area by a margin.
 //! The marker table is never copied here: [`Target::marker`] reads
-//! [`follower_detector::marker::CIRCLES`].
+//! [`follower_core::marker::CIRCLES`].
 
-use follower_detector::marker::{Role, CIRCLES, MARKER_SIDE_UNITS};
+use follower_core::marker::{Role, CIRCLES, MARKER_SIDE_UNITS};
 
 /// A filled black disc on a target, in target units.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,7 +68,7 @@ pub const DEFAULT_PAPER: f64 = 0.85;
 pub const DEFAULT_INK: f64 = 0.06;
 
 impl Target {
-    /// The genuine marker: 8 x 8 units, discs from [`follower_detector::marker::CIRCLES`],
+    /// The genuine marker: 8 x 8 units, discs from [`follower_core::marker::CIRCLES`],
     /// anchor at its centre (4, 4), no margin.
     pub fn marker() -> Self {
         let discs = CIRCLES

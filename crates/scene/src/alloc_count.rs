@@ -6,7 +6,7 @@
 //!
 //! ```ignore
 //! #[global_allocator]
-//! static GLOBAL: follower_sim::alloc_count::Counting = follower_sim::alloc_count::Counting;
+//! static GLOBAL: follower_scene::alloc_count::Counting = follower_scene::alloc_count::Counting;
 //! ```
 //!
 //! and measures a closure with [`count_allocations`].

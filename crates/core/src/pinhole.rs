@@ -1,9 +1,9 @@
-//! Pinhole camera intrinsics, the one camera type the detector's neighbours share.
+//! Pinhole camera intrinsics, the one camera type the detector, the renderer and the pose share.
 //!
 //! The detector itself works in pixels and needs no camera; distance, bearing and the full
 //! pose (with lens distortion) live in the `follower-pose` crate.
 
-use crate::error::ConfigError;
+use crate::ConfigIssue;
 
 /// Pinhole intrinsics in pixels (no distortion).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,7 +20,7 @@ pub struct Intrinsics {
 
 impl Intrinsics {
     /// Checks that the focal lengths are positive and every value finite.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), ConfigIssue> {
         for (key, v) in [
             ("fx", self.fx),
             ("fy", self.fy),
@@ -28,18 +28,15 @@ impl Intrinsics {
             ("cy", self.cy),
         ] {
             if !v.is_finite() {
-                return Err(ConfigError {
+                return Err(ConfigIssue::new(
                     key,
-                    problem: format!("must be a finite number, got {v}"),
-                });
+                    format!("must be a finite number, got {v}"),
+                ));
             }
         }
         for (key, v) in [("fx", self.fx), ("fy", self.fy)] {
             if v <= 0.0 {
-                return Err(ConfigError {
-                    key,
-                    problem: format!("must be positive, got {v}"),
-                });
+                return Err(ConfigIssue::new(key, format!("must be positive, got {v}")));
             }
         }
         Ok(())

@@ -6,7 +6,7 @@
 //! chiral: a mirrored print reverses it.
 //!
 //! ```
-//! use follower_detector::marker::{Role, MARKER_SIDE_UNITS};
+//! use follower_core::marker::{Role, MARKER_SIDE_UNITS};
 //! assert_eq!(Role::TL.diameter(), 3.0);
 //! assert_eq!(Role::BR.center(), [6.0, 6.0]);
 //! // The default 96 mm print has a 12 mm unit, so TL is 36 mm across.
@@ -136,7 +136,7 @@ pub const PAPER_POINTS: [[f64; 2]; 13] = [
 /// Whether `p` (marker units) lies more than `clearance` units outside every circle.
 ///
 /// ```
-/// use follower_detector::marker::clear_of_circles;
+/// use follower_core::marker::clear_of_circles;
 /// assert!(clear_of_circles([4.0, 4.0], 0.45));
 /// assert!(!clear_of_circles([2.0, 3.6], 0.45)); // 0.1 units below TL's edge
 /// ```
@@ -152,7 +152,7 @@ pub fn clear_of_circles(p: [f64; 2], clearance: f64) -> bool {
 /// paper that a real marker shows between its circles.
 ///
 /// ```
-/// use follower_detector::marker::for_each_paper_point;
+/// use follower_core::marker::for_each_paper_point;
 /// let mut n = 0;
 /// for_each_paper_point(0.5, 0.45, |_| n += 1);
 /// assert!(n > 100);

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use follower_sim::{Background, Effects, MarkerPose, Scene};
+use follower_scene::{Background, Effects, MarkerPose, Scene};
 
 fn time(name: &str, scene: &Scene) {
     let _ = scene.render();

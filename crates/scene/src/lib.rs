@@ -1,5 +1,10 @@
+//! # follower-scene
+//!
 //! The scene renderer: what the robot's camera sees of printed targets over a background,
-//! with exact ground truth.
+//! with exact ground truth. Pure computation: no I/O, no clock, no global random state; every
+//! frame is a function of its [`Scene`]. It depends only on `follower-core`, so the detector's
+//! and the pose's own tests and benches render their frames with it; the closed-loop
+//! simulator (`follower-sim`) draws its camera views with it too.
 //!
 //! A [`Scene`] is a [`Camera`], a [`Background`], zero or more [`PlacedTarget`]s (a
 //! [`Target`] — the marker or a decoy — at a [`MarkerPose`] with a physical unit size), some
@@ -17,10 +22,14 @@
 //! * [`effects`]: lighting, blur, noise and exposure, applied in linear light;
 //! * [`truth`]: exact projections (circle conics) and the truth records;
 //! * [`render`]: rasterising targets by inverse homography with edge-only supersampling;
-//! * [`image`]: the owned output image.
+//! * [`image`]: the owned output image;
+//! * [`truth_line`]: one line of a `truth.jsonl` file, the serde type `follower render`
+//!   writes and `follower compare` and the tests read;
+//! * [`alloc_count`]: a counting global allocator for the "allocates nothing per frame"
+//!   tests of the detector and the pose.
 //!
 //! ```
-//! use follower_sim::{Background, Effects, MarkerPose, Scene};
+//! use follower_scene::{Background, Effects, MarkerPose, Scene};
 //! let scene = Scene::default()
 //!     .with_background(Background::Clutter { density: 1.0 })
 //!     .with_marker(MarkerPose::at(1.0, 10.0, 0.0).yaw(40.0), 0.096)
@@ -32,6 +41,9 @@
 //! assert!(truth.center_px[0] > 320.0 && truth.circles.iter().all(|c| c.visible));
 //! ```
 
+#![warn(missing_docs)]
+
+pub mod alloc_count;
 pub mod background;
 pub mod camera;
 pub mod effects;
@@ -50,38 +62,10 @@ pub use pose::MarkerPose;
 pub use target::{Disc, Target, TargetKind, DEFAULT_INK, DEFAULT_PAPER};
 pub use truth::{CircleTruth, Ellipse, TargetTruth};
 
-/// A problem with a scene's settings: which value (`key`) and what is wrong with it.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{key}: {problem}")]
-pub struct SceneError {
-    /// Dotted path of the offending value, e.g. `targets[0].pose.distance_m`.
-    pub key: String,
-    /// What is wrong with it.
-    pub problem: String,
-}
-
-impl SceneError {
-    /// An error about `key`.
-    pub fn new(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self {
-            key: key.into(),
-            problem: problem.into(),
-        }
-    }
-
-    /// The first of `fields` (key, value) that is not a finite number, as an error.
-    pub(crate) fn require_finite(fields: &[(&str, f64)]) -> Result<(), SceneError> {
-        match fields.iter().find(|(_, v)| !v.is_finite()) {
-            Some((key, v)) => Err(SceneError::new(*key, format!("must be finite, got {v}"))),
-            None => Ok(()),
-        }
-    }
-
-    fn within(mut self, prefix: &str) -> Self {
-        self.key = format!("{prefix}.{}", self.key);
-        self
-    }
-}
+/// A problem with a scene's settings: which value (`key`, a dotted path such as
+/// `targets[0].pose.distance_m`) and what is wrong with it; the workspace's one
+/// configuration-problem type.
+pub use follower_core::ConfigIssue as SceneError;
 
 /// A target placed in the scene: what, where, and how big.
 #[derive(Clone, Debug, PartialEq)]
@@ -313,7 +297,7 @@ impl Rendered {
 }
 
 /// A 64-bit seed for sub-stream `stream` of `seed` (SplitMix64 finaliser).
-pub(crate) fn sub_seed(seed: u64, stream: u64) -> u64 {
+pub fn sub_seed(seed: u64, stream: u64) -> u64 {
     let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

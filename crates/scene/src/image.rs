@@ -1,6 +1,6 @@
 //! Owned 8-bit grayscale images: what the renderer produces.
 
-use follower_detector::GrayView;
+use follower_core::GrayView;
 
 /// An owned, tightly packed, row-major 8-bit grayscale image.
 ///

@@ -1,7 +1,7 @@
 //! Truth and rendering checks of the scene renderer against hand-computed geometry.
 
-use follower_detector::marker::{Role, CIRCLES};
-use follower_sim::{
+use follower_core::marker::{Role, CIRCLES};
+use follower_scene::{
     Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene, Target, TargetTruth,
 };
 

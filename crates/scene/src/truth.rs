@@ -8,7 +8,7 @@
 //! evaluation set's definition). [`CircleTruth::center_px`] is the projection of the disc's
 //! 3-D centre, which is not the ellipse's centre under perspective.
 
-use follower_detector::marker::Role;
+use follower_core::marker::Role;
 
 use super::math::{self, Mat3};
 use super::{Camera, MarkerPose, PlacedTarget, Scene, TargetKind};

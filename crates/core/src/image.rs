@@ -8,7 +8,7 @@ use crate::error::ImageError;
 /// padded camera buffer (a Y plane with stride padding) can be viewed without a copy.
 ///
 /// ```
-/// use follower_detector::GrayView;
+/// use follower_core::GrayView;
 /// let px = [0u8, 1, 2, 3, 4, 5];
 /// let img = GrayView::new(&px, 3, 2).unwrap();
 /// assert_eq!(img.get(2, 1), 5);
@@ -65,7 +65,7 @@ impl<'a> GrayView<'a> {
     /// empty.
     ///
     /// ```
-    /// use follower_detector::GrayView;
+    /// use follower_core::GrayView;
     /// let data: Vec<u8> = (0..20).collect();
     /// let img = GrayView::new(&data, 5, 4).unwrap();
     /// let w = img.window(1, 2, 3, 2).unwrap();
