@@ -6,7 +6,7 @@
 
 use follower_detector::classifier::{Classifier, Model};
 use follower_detector::{Detector, DetectorConfig, Role};
-use follower_sim::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 fn shipped() -> Classifier {
     let model = Model::from_bytes(include_bytes!("../../config/circle-classifier.bin"))

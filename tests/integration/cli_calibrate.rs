@@ -5,7 +5,7 @@
 use std::fs;
 use std::path::Path;
 
-use follower_sim::{Background, Camera, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Camera, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 use crate::{run, stderr, stdout};
 

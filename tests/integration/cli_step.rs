@@ -7,10 +7,10 @@
 use std::io::{BufRead, BufReader, Write};
 use std::process::Stdio;
 
+use follower_scene::Camera;
 use follower_sim::closed_loop::ClosedLoop;
 use follower_sim::metrics::{MetricsRecorder, Sample};
 use follower_sim::scenario::Scenario;
-use follower_sim::Camera;
 
 use crate::cli_sim::sim_config;
 use crate::follower;

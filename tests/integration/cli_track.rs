@@ -2,12 +2,12 @@
 //! marker is hidden is reported from the prediction, close to where the marker really was;
 //! once the marker has left the image nothing is reported.
 
-use follower_sim::{Background, Effects, MarkerPose, Scene};
+use follower_scene::{Background, Effects, MarkerPose, Scene};
 
 use crate::detector_support::{pose_at_pixel, Case};
 use crate::{json_lines, run, stderr};
 
-fn save(img: &follower_sim::GrayImage, path: &std::path::Path) {
+fn save(img: &follower_scene::GrayImage, path: &std::path::Path) {
     image::GrayImage::from_raw(img.width as u32, img.height as u32, img.data.clone())
         .expect("a full buffer")
         .save(path)

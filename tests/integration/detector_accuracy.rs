@@ -8,7 +8,7 @@
 //! marker at 0.3 m misses the centre bound (perspective, see
 //! `close_tilted_marker_centre_is_perspective_correct`): an ignored test of its own.
 
-use follower_sim::MarkerPose;
+use follower_scene::MarkerPose;
 
 use crate::detector_support::{
     assert_no_failures, run_marker_cases, Case, Tolerance, LARGE_MARKER_M, MARKER_M,

@@ -10,7 +10,7 @@
 //! greys the smallest circle, BR, 11 px across at 1 m, so its measured size may drift), and
 //! the bearing within 0.2 degrees (1.5 px at fx 604 is 0.14 degrees).
 
-use follower_sim::{Effects, MarkerPose, Scene};
+use follower_scene::{Effects, MarkerPose, Scene};
 
 use crate::detector_support::{assert_no_failures, run_marker_cases, Case, Tolerance};
 

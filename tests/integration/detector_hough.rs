@@ -11,7 +11,7 @@
 //! is symmetric, so it moves no centre.
 
 use follower_detector::{Backend, Detector, DetectorConfig};
-use follower_sim::{Effects, MarkerPose};
+use follower_scene::{Effects, MarkerPose};
 
 use crate::detector_support::{dist, Case};
 

@@ -10,7 +10,7 @@
 //! the frame and the others wholly inside, by the margins its comment gives (checked first).
 
 use follower_detector::{Fit, Role};
-use follower_sim::{MarkerPose, Target};
+use follower_scene::{MarkerPose, Target};
 
 use crate::detector_support::{
     assert_no_failures, check_marker, describe_detection, detect, discs_missing_from_candidates,
@@ -325,8 +325,8 @@ fn marker_free_clutter_gives_nothing() {
     for density in [0.5, 1.0, 2.0, 4.0, 8.0] {
         for seed in 1..=4u64 {
             total += 1;
-            let frame = follower_sim::Scene::default()
-                .with_background(follower_sim::Background::Clutter { density })
+            let frame = follower_scene::Scene::default()
+                .with_background(follower_scene::Background::Clutter { density })
                 .with_seed(3000 + seed)
                 .render();
             let (det, cands) = detect(&frame);
@@ -361,8 +361,8 @@ fn marker_free_clutter_gives_nothing() {
 fn known_clutter_false_positives() {
     let mut failures = Vec::new();
     for (density, seed) in [(2.0, 2523), (1.0, 9), (4.0, 69)] {
-        let frame = follower_sim::Scene::default()
-            .with_background(follower_sim::Background::Clutter { density })
+        let frame = follower_scene::Scene::default()
+            .with_background(follower_scene::Background::Clutter { density })
             .with_seed(seed)
             .render();
         if let (Some(d), _) = detect(&frame) {
@@ -397,8 +397,8 @@ fn marker_free_clutter_sweep() {
     let mut failures = Vec::new();
     for density in [1.0, 2.0, 4.0] {
         for seed in 0..100u64 {
-            let frame = follower_sim::Scene::default()
-                .with_background(follower_sim::Background::Clutter { density })
+            let frame = follower_scene::Scene::default()
+                .with_background(follower_scene::Background::Clutter { density })
                 .with_seed(seed)
                 .render();
             if let (Some(d), _) = detect(&frame) {

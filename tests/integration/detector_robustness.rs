@@ -9,7 +9,7 @@
 use std::cell::RefCell;
 
 use follower_detector::{Detection, Detector, GrayView};
-use follower_sim::MarkerPose;
+use follower_scene::MarkerPose;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 

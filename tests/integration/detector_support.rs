@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use follower_detector::filter::Candidate;
 use follower_detector::{Detection, Detector, DetectorConfig, Role};
 use follower_pose::{CameraModel, PoseEstimator, PoseModel};
-use follower_sim::{
+use follower_scene::{
     Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene, Target, TargetTruth,
 };
 
@@ -183,7 +183,7 @@ pub fn detect(frame: &Rendered) -> (Option<Detection>, Vec<Candidate>) {
 
 /// The pose whose anchor (the marker's centre) projects to pixel (`u`, `v`) of the default
 /// camera at `distance_m`, facing the camera; from the pose convention of
-/// `follower_sim::pose`: `u = cx + fx tan(b)`, `v = cy - fy tan(el) / cos(b)`.
+/// `follower_scene::pose`: `u = cx + fx tan(b)`, `v = cy - fy tan(el) / cos(b)`.
 pub fn pose_at_pixel(distance_m: f64, u: f64, v: f64) -> MarkerPose {
     let cam = Camera::default();
     let b = ((u - cam.cx) / cam.fx).atan();

@@ -11,7 +11,7 @@
 
 use follower_detector::Role;
 use follower_pose::{CameraModel, Method, PoseEstimator, PoseModel};
-use follower_sim::{Camera, Effects, MarkerPose, PlacedTarget, Target};
+use follower_scene::{Camera, Effects, MarkerPose, PlacedTarget, Target};
 
 use crate::detector_support::{detect, truth, Case, LARGE_MARKER_M, MARKER_M};
 

@@ -8,6 +8,7 @@
 //! * [`image`]: [`GrayView`], a borrowed 8-bit grayscale image, the detector's input;
 //! * [`pinhole`]: [`Intrinsics`], the pinhole camera the renderer draws through and the
 //!   pose inverts;
+//! * [`stats`]: rounding for reports and one sample summary (median, p99) for timings;
 //! * [`error`]: [`ImageError`] and [`ConfigIssue`], one problem named by its dotted key, the
 //!   type every configuration check in the workspace reports with.
 //!
@@ -26,6 +27,7 @@ pub mod error;
 pub mod image;
 pub mod marker;
 pub mod pinhole;
+pub mod stats;
 
 pub use error::{ConfigIssue, ImageError};
 pub use image::GrayView;

@@ -12,7 +12,6 @@ use crate::cli::BenchArgs;
 use crate::error::CliError;
 use crate::inputs::{expand, Input};
 use crate::output::{round, JsonLines};
-use crate::setup::Setup;
 
 /// Default timed duration: passes are added until this much wall time has gone by.
 pub const TARGET_TIME: Duration = Duration::from_secs(2);
@@ -90,7 +89,7 @@ fn pass(detector: &mut Detector, views: &[GrayView<'_>], samples: Option<&mut Ve
 
 /// Runs `follower bench`.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
-    let setup = Setup::from_args(&args.detector)?;
+    let setup = args.detector.settings()?;
     let mut detector = setup.detector()?;
     let inputs = expand(&args.paths)?;
 

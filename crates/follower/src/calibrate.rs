@@ -26,10 +26,9 @@ use follower_pose::calibrate::{
 use follower_pose::thesis::largest_circle_px;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::cli::DetectorArgs;
 use crate::error::CliError;
 use crate::inputs::{expand, frame_name, Input};
-use crate::setup::Setup;
+use follower_runtime::{Overrides, Settings};
 
 mod plot;
 
@@ -129,12 +128,12 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     }
 }
 
-fn setup(common: &CommonArgs) -> Result<Setup, CliError> {
-    Setup::from_args(&DetectorArgs {
-        config: common.config.clone(),
-        marker_size: common.marker_size,
-        ..DetectorArgs::default()
-    })
+fn setup(common: &CommonArgs) -> Result<Settings, CliError> {
+    let overrides = Overrides {
+        marker_size_m: common.marker_size,
+        ..Overrides::default()
+    };
+    Ok(Settings::load(common.config.as_deref(), &overrides)?)
 }
 
 /// What became of one frame.
@@ -144,7 +143,7 @@ struct Detected {
 }
 
 /// Detects the marker in every frame, with a progress bar when stderr is a terminal.
-fn detect_all(setup: &Setup, frames: &[(String, PathBuf)]) -> Result<Vec<Detected>, CliError> {
+fn detect_all(setup: &Settings, frames: &[(String, PathBuf)]) -> Result<Vec<Detected>, CliError> {
     let mut detector = setup.detector()?;
     let bar = if std::io::stderr().is_terminal() {
         let b =

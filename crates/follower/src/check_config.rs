@@ -6,8 +6,8 @@ use follower_detector::{ShapeMode, ThresholdMode};
 use follower_pose::PoseModel;
 
 use crate::cli::CheckConfigArgs;
-use crate::config::Config;
 use crate::error::CliError;
+use follower_runtime::config::Config;
 
 /// Runs `follower check-config`.
 pub fn run(args: &CheckConfigArgs) -> Result<(), CliError> {

@@ -4,6 +4,10 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use follower_runtime::daemon::RunOptions;
+use follower_runtime::{Overrides, Settings};
+
+use crate::error::CliError;
 
 /// follower: makes a robot follow a printed four-circle marker.
 #[derive(Debug, Parser)]
@@ -121,6 +125,39 @@ pub struct DetectorArgs {
     pub track: bool,
 }
 
+impl Backend {
+    /// The detector's backend of this choice.
+    pub fn detector(self) -> follower_detector::Backend {
+        match self {
+            Backend::Cc => follower_detector::Backend::ConnectedComponents,
+            Backend::Hough => follower_detector::Backend::Hough,
+        }
+    }
+}
+
+impl DetectorArgs {
+    /// The flags as the runtime's plain overrides.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            k1: self.k1,
+            k2: self.k2,
+            marker_size_m: self.marker_size,
+            backend: self.backend.map(Backend::detector),
+            classifier: self.classifier.map(|c| c == ClassifierArg::SvmKnn),
+            classifier_model: self.classifier_model.clone(),
+        }
+    }
+
+    /// The settings: `--config` (or the defaults) with the flags applied.
+    pub fn settings(&self) -> Result<Settings, CliError> {
+        Ok(Settings::load(self.config.as_deref(), &self.overrides())?)
+    }
+}
+
 /// `follower detect`.
 #[derive(Debug, Args)]
 pub struct DetectArgs {
@@ -196,6 +233,20 @@ pub struct RunArgs {
     /// Log more: -v traces every control cycle and observation (debug), -vv everything.
     #[arg(short, long, action = clap::ArgAction::Count)]
     pub verbose: u8,
+}
+
+impl RunArgs {
+    /// The options as the runtime takes them.
+    pub fn options(&self) -> RunOptions {
+        RunOptions {
+            config: self.config.clone(),
+            dry_run: self.dry_run,
+            frames: self.frames.clone(),
+            motor_log: self.motor_log.clone(),
+            looping: self.looping,
+            source: self.source.clone(),
+        }
+    }
 }
 
 /// `follower step`.

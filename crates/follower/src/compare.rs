@@ -26,7 +26,7 @@ use follower_detector::{Backend, Detector, DetectorConfig, GrayView, Role};
 use serde::Deserialize;
 
 use crate::error::CliError;
-use crate::setup::load_classifier;
+use follower_runtime::settings::load_classifier;
 
 /// `follower compare`.
 #[derive(Debug, Args)]

@@ -18,11 +18,10 @@ use follower_detector::GrayView;
 
 use crate::cli::DetectArgs;
 use crate::error::CliError;
-use crate::follow::{observation, Perception};
 use crate::inputs::{expand, Input};
 use crate::output::JsonLines;
 use crate::report::{ErrorLine, FrameLine};
-use crate::setup::Setup;
+use follower_runtime::pipeline::{observation, Perception};
 
 /// Frame interval assumed for `--track` when the frames carry no timestamps.
 const NOMINAL_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
@@ -32,7 +31,7 @@ type Indexes = HashMap<std::path::PathBuf, Option<HashMap<String, IndexEntry>>>;
 
 /// Runs `follower detect`.
 pub fn run(args: &DetectArgs) -> Result<(), CliError> {
-    let setup = Setup::from_args(&args.detector)?;
+    let setup = args.detector.settings()?;
     let mut perception = Perception::new(&setup)?;
     let mut tracker = if args.detector.track {
         Some(Tracker::new(setup.tracking).map_err(CliError::usage)?)

@@ -39,3 +39,17 @@ impl From<anyhow::Error> for CliError {
         CliError::Runtime(e)
     }
 }
+
+impl From<follower_runtime::Error> for CliError {
+    fn from(e: follower_runtime::Error) -> Self {
+        use follower_runtime::Error;
+        match e {
+            Error::Invalid(issues) => {
+                CliError::Usage(issues.iter().map(ToString::to_string).collect())
+            }
+            Error::Source(e) => CliError::usage(e),
+            Error::OutputClosed => CliError::OutputClosed,
+            other => CliError::Runtime(anyhow::Error::new(other)),
+        }
+    }
+}

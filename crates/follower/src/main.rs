@@ -1,16 +1,14 @@
 //! # follower
 //!
-//! The `follower` command-line tool, and later the on-robot daemon. Today it runs the marker
-//! detector on recorded frames (`detect`, `bench`), prints the marker (`marker`), checks
-//! configuration files (`check-config`), renders synthetic test sequences (`render`), records
-//! frames from cameras or recordings (`record`) and lists V4L2 cameras (`cameras`). The live
-//! loop (`run`), the closed-loop simulator (`sim`) and the lockstep bridge (`step`) arrive with
-//! later issues.
+//! The `follower` command-line tool: the on-robot daemon (`run`), the lockstep bridge
+//! (`step`), the detector on recorded frames (`detect`, `bench`), recording and listing
+//! cameras (`record`, `cameras`), calibration, the marker's print (`marker`), configuration
+//! checks (`check-config`), and the research tools (`sim`, `render`, `train`, `compare`).
 //!
-//! One module per job: [`cli`] holds the raw arguments, [`config`] the configuration file,
-//! [`setup`] the resolved detector settings, and each subcommand has its own module. Errors
-//! become exit codes here and nowhere else: 2 for bad usage, configuration or input, 1 for a
-//! failure while running, 0 when stdout's reader goes away.
+//! The daemon itself, its configuration and settings live in the `follower-runtime` library;
+//! this binary parses arguments ([`cli`]), calls the library or a subcommand's module, and
+//! turns errors into exit codes here and nowhere else: 2 for bad usage, configuration or
+//! input, 1 for a failure while running, 0 when stdout's reader goes away.
 
 mod bench;
 mod calibrate;
@@ -18,11 +16,8 @@ mod cameras;
 mod check_config;
 mod cli;
 mod compare;
-mod config;
-mod config_follow;
 mod detect;
 mod error;
-mod follow;
 mod font;
 mod inputs;
 mod logging;
@@ -32,7 +27,6 @@ mod record;
 mod render;
 mod report;
 mod run;
-mod setup;
 mod sim;
 mod step;
 mod train;

@@ -57,29 +57,4 @@ pub fn io_error(e: io::Error) -> CliError {
     }
 }
 
-/// Rounds `x` to `decimals` places; `None` for NaN or an infinity, so that no output ever
-/// holds a non-number.
-pub fn round(x: f64, decimals: i32) -> Option<f64> {
-    if !x.is_finite() {
-        return None;
-    }
-    let scale = 10f64.powi(decimals);
-    let r = (x * scale).round() / scale;
-    // Keep values too large to scale as they are; turn -0.0 into 0.0.
-    Some(if r.is_finite() { r + 0.0 } else { x })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rounding_never_yields_non_numbers() {
-        assert_eq!(round(1.23456, 3), Some(1.235));
-        assert_eq!(round(-0.00001, 3), Some(0.0));
-        assert!(round(-0.00001, 3).unwrap().is_sign_positive());
-        assert_eq!(round(f64::NAN, 3), None);
-        assert_eq!(round(f64::INFINITY, 1), None);
-        assert_eq!(round(1e308, 4), Some(1e308));
-    }
-}
+pub use follower_core::stats::round;

@@ -22,9 +22,9 @@ use follower_capture::{CaptureError, Frame, FrameSource};
 use serde::Serialize;
 
 use crate::cli::{RecordArgs, RecordFormatArg};
-use crate::config::Config;
 use crate::error::CliError;
 use crate::output::JsonLines;
+use follower_runtime::config::Config;
 
 /// The summary printed at the end.
 #[derive(Debug, Serialize)]

@@ -3,7 +3,7 @@
 //! A scenario (built in, or a TOML file: `docs/simulation.md`) moves the marker along a path;
 //! a simulated differential-drive robot (`follower_sim::robot`) carries the camera. Each
 //! frame period of simulated time, the robot's camera view is rendered with the scene
-//! renderer and run through the very pipeline `follower step` runs (`follow::lockstep`) —
+//! renderer and run through the very pipeline `follower step` runs (`follower_runtime::pipeline::lockstep`) —
 //! perception on the tracker's window, `guidance.observe`, `guidance.cycle`, the motor
 //! shaper — with time taken from the frame's timestamp, never the wall clock; the shaped duty
 //! then drives the simulated motors for the next period. At the end it prints one JSON
@@ -26,9 +26,9 @@ use serde::Serialize;
 
 use crate::cli::SimArgs;
 use crate::error::CliError;
-use crate::follow::{lockstep, Guidance, Perception};
 use crate::output::round;
-use crate::setup::Setup;
+use follower_runtime::pipeline::{lockstep, Guidance, Perception};
+use follower_runtime::Settings;
 
 /// The default simulated camera size (the project's 640 x 480).
 const DEFAULT_SIZE: (usize, usize) = (640, 480);
@@ -107,7 +107,7 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario, CliError> {
 
 /// The simulated camera: the configuration's intrinsics (and size, when `[camera]` gives
 /// one), else 640 x 480 with f = 604 and the principal point at the centre.
-pub fn camera(setup: &Setup) -> Camera {
+pub fn camera(setup: &Settings) -> Camera {
     let (w, h) = setup.camera_size.unwrap_or(DEFAULT_SIZE);
     let k = setup.intrinsics(w, h);
     Camera {
@@ -143,7 +143,7 @@ fn sample(truth: &Truth, dt_s: f64, tracked: bool, detected: bool) -> Sample {
 }
 
 /// Simulates `scenario` with `setup`'s camera, detector, tracker, controller and motors.
-pub fn simulate(setup: &Setup, scenario: Scenario) -> Result<Run, CliError> {
+pub fn simulate(setup: &Settings, scenario: Scenario) -> Result<Run, CliError> {
     let params = scenario.robot_params(setup.motors.wheel_base_m, setup.motors.max_wheel_speed_m_s);
     let settle_s = scenario.settle_s();
     let name = scenario.name.clone();
@@ -207,7 +207,7 @@ pub fn simulate(setup: &Setup, scenario: Scenario) -> Result<Run, CliError> {
     })
 }
 
-fn write_outputs(dir: &Path, run: &Run, setup: &Setup) -> anyhow::Result<()> {
+fn write_outputs(dir: &Path, run: &Run, setup: &Settings) -> anyhow::Result<()> {
     fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut text = serde_json::to_string_pretty(&run.metrics.rounded(5))?;
     text.push('\n');
@@ -234,7 +234,7 @@ fn write_outputs(dir: &Path, run: &Run, setup: &Setup) -> anyhow::Result<()> {
 
 /// Runs `follower sim`.
 pub fn run(args: &SimArgs) -> Result<(), CliError> {
-    let setup = Setup::from_config(args.config.as_deref())?;
+    let setup = Settings::from_config(args.config.as_deref())?;
     let scenario = load_scenario(args.scenario.as_deref())?;
     let started = Instant::now();
     let run = simulate(&setup, scenario)?;
@@ -293,7 +293,7 @@ mod tests {
     #[test]
     fn a_short_run_on_a_small_camera_follows_a_standing_marker() {
         // 320 x 240 px at f = 302 (the 640 x 480 f = 604 field of view) keeps this fast.
-        let mut setup = Setup::from_config(None).unwrap();
+        let mut setup = Settings::from_config(None).unwrap();
         setup.camera_size = Some((320, 240));
         setup.fx = 302.0;
         setup.fy = 302.0;

@@ -15,8 +15,8 @@ use follower_motor::shaping::{Mixer, Shaper, ShapingConfig};
 use follower_motor::DifferentialCommand;
 use follower_pose::{Estimate, Pose, PoseEstimator};
 
-use crate::error::CliError;
-use crate::setup::Setup;
+use crate::settings::Settings;
+use crate::Error;
 
 /// What perception made of one frame.
 #[derive(Clone, Copy, Debug)]
@@ -43,14 +43,14 @@ pub struct Look {
 /// Detector and pose estimator; the estimator follows the frame size.
 pub struct Perception {
     detector: Detector,
-    setup: Setup,
+    setup: Settings,
     estimator: Option<((usize, usize), PoseEstimator)>,
     last_pose: Option<Pose>,
 }
 
 impl Perception {
     /// Perception with `setup`'s detector, camera and pose model.
-    pub fn new(setup: &Setup) -> Result<Self, CliError> {
+    pub fn new(setup: &Settings) -> Result<Self, Error> {
         Ok(Self {
             detector: setup.detector()?,
             setup: setup.clone(),
@@ -59,7 +59,7 @@ impl Perception {
         })
     }
 
-    fn estimator(&mut self, width: usize, height: usize) -> Result<&PoseEstimator, CliError> {
+    fn estimator(&mut self, width: usize, height: usize) -> Result<&PoseEstimator, Error> {
         let stale = self
             .estimator
             .as_ref()
@@ -69,14 +69,17 @@ impl Perception {
         }
         match &self.estimator {
             Some((_, e)) => Ok(e),
-            None => Err(CliError::usage("no pose estimator for the frame size")),
+            None => Err(Error::invalid(
+                "camera",
+                "no pose estimator for the frame size",
+            )),
         }
     }
 
     /// Looks for the marker in `frame`, in `region` first when given (and in the whole frame
     /// if it is not there). The previous frame's pose breaks a tie between mirror poses.
     /// Fails only when the camera model does not fit the frame size.
-    pub fn look(&mut self, frame: &GrayView<'_>, region: Option<Region>) -> Result<Look, CliError> {
+    pub fn look(&mut self, frame: &GrayView<'_>, region: Option<Region>) -> Result<Look, Error> {
         let start = Instant::now();
         let mut windowed = false;
         let mut detection = None;
@@ -146,11 +149,12 @@ pub struct Guidance {
 
 impl Guidance {
     /// Guidance with `setup`'s `[tracking]`, `[control]` and `[motors]` settings.
-    pub fn new(setup: &Setup) -> Result<Self, CliError> {
+    pub fn new(setup: &Settings) -> Result<Self, Error> {
         let motors = setup.motor_setup(PwmLayout::Bcm283x)?;
         Ok(Self {
-            tracker: Tracker::new(setup.tracking).map_err(CliError::usage)?,
-            controller: Controller::new(setup.control).map_err(CliError::usage)?,
+            tracker: Tracker::new(setup.tracking).map_err(|e| Error::invalid(e.key, e.problem))?,
+            controller: Controller::new(setup.control)
+                .map_err(|e| Error::invalid(e.key, e.problem))?,
             mixer: motors.mixer,
             shaping: motors.guard.shaping,
         })
@@ -203,7 +207,7 @@ pub fn lockstep(
     shaper: &mut Shaper,
     view: &GrayView<'_>,
     t: Duration,
-) -> Result<(Look, Cycle, DifferentialCommand), CliError> {
+) -> Result<(Look, Cycle, DifferentialCommand), Error> {
     let region = guidance
         .tracker_mut()
         .region(t, view.width(), view.height());

@@ -1,5 +1,6 @@
-//! Detector settings for `detect` and `bench`, from `--config` and the flags: flags override
-//! the file, the file overrides the defaults.
+//! The resolved settings of every command: the configuration file's values (or the
+//! defaults), then the plain [`Overrides`] a caller gives (the command line's flags): an
+//! override wins over the file, the file over the defaults.
 
 use std::path::{Path, PathBuf};
 
@@ -10,13 +11,38 @@ use follower_motor::config::{MotorSetup, MotorsConfig};
 use follower_motor::plan::PwmLayout;
 use follower_pose::{CameraModel, PoseEstimator, PoseModel};
 
-use crate::cli::{Backend, ClassifierArg, DetectorArgs};
-use crate::config::{CaptureConfig, Config, DEFAULT_FOCAL_PX};
-use crate::error::CliError;
+use crate::config::{CaptureConfig, Config, ConfigIssue, DEFAULT_FOCAL_PX};
+use crate::Error;
 
-/// Everything `detect` and `bench` need to turn frames into detections.
+/// Values that override the configuration file's, each `None` when not given. Problems are
+/// named by the flag that gives each (`--fx`), since that is what a user typed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Focal length along x, pixels (also `fy` when that is not given).
+    pub fx: Option<f64>,
+    /// Focal length along y, pixels (also `fx` when that is not given).
+    pub fy: Option<f64>,
+    /// Principal point x, pixels.
+    pub cx: Option<f64>,
+    /// Principal point y, pixels.
+    pub cy: Option<f64>,
+    /// Radial distortion coefficient k1.
+    pub k1: Option<f64>,
+    /// Radial distortion coefficient k2.
+    pub k2: Option<f64>,
+    /// Side of the marker's white square, metres.
+    pub marker_size_m: Option<f64>,
+    /// The detector's candidate backend.
+    pub backend: Option<follower_detector::Backend>,
+    /// Whether the circle classifier runs.
+    pub classifier: Option<bool>,
+    /// The classifier's model file.
+    pub classifier_model: Option<PathBuf>,
+}
+
+/// Everything the commands need to turn frames into detections, poses and motor commands.
 #[derive(Clone, Debug)]
-pub struct Setup {
+pub struct Settings {
     /// Detector settings (validated).
     pub detector: DetectorConfig,
     /// Side of the marker's white square, metres.
@@ -54,28 +80,38 @@ pub struct Setup {
 pub const BUILTIN_MODEL: &[u8] = include_bytes!("../../../config/circle-classifier.bin");
 
 /// Loads the classifier from `path`, or the built-in model; a bad file is a usage error.
-pub fn load_classifier(path: Option<&Path>) -> Result<Classifier, CliError> {
+pub fn load_classifier(path: Option<&Path>) -> Result<Classifier, Error> {
     let (bytes, name) = match path {
         Some(p) => (
-            std::fs::read(p)
-                .map_err(|e| CliError::usage(format!("{}: cannot read: {e}", p.display())))?,
+            std::fs::read(p).map_err(|e| {
+                Error::invalid(p.display().to_string(), format!("cannot read: {e}"))
+            })?,
             p.display().to_string(),
         ),
         None => (BUILTIN_MODEL.to_vec(), "the built-in model".to_string()),
     };
-    let model = Model::from_bytes(&bytes).map_err(|e| CliError::usage(format!("{name}: {e}")))?;
+    let model = Model::from_bytes(&bytes).map_err(|e| Error::invalid(name, e.to_string()))?;
     Ok(Classifier::new(model))
 }
 
-impl Setup {
-    /// Resolves the settings; every problem becomes a usage error (exit 2).
-    pub fn from_args(args: &DetectorArgs) -> Result<Setup, CliError> {
-        let config = match &args.config {
-            Some(path) => Config::load(path).map_err(|issues| {
-                CliError::Usage(issues.iter().map(ToString::to_string).collect())
-            })?,
+impl Settings {
+    /// Reads the configuration file at `config_path` (or takes the defaults) and applies
+    /// `args`; every problem is an [`Error::Invalid`] naming its key.
+    pub fn load(config_path: Option<&Path>, args: &Overrides) -> Result<Settings, Error> {
+        let config = match config_path {
+            Some(path) => Config::load(path)?,
             None => Config::default(),
         };
+        Self::new(config, config_path, args)
+    }
+
+    /// The settings of `config` (read from `config_path`, against which a relative model
+    /// path is resolved) with `args` applied.
+    pub fn new(
+        config: Config,
+        config_path: Option<&Path>,
+        args: &Overrides,
+    ) -> Result<Settings, Error> {
         let cam = config.camera;
         let distortion = cam.map_or([0.0, 0.0], |c| c.distortion);
         let fx = args
@@ -89,20 +125,14 @@ impl Setup {
             .or(cam.map(|c| c.intrinsics.fy))
             .unwrap_or(DEFAULT_FOCAL_PX);
         let mut detector = config.detector;
-        match args.backend {
-            Some(Backend::Cc) => detector.backend = follower_detector::Backend::ConnectedComponents,
-            Some(Backend::Hough) => detector.backend = follower_detector::Backend::Hough,
-            None => {}
+        if let Some(backend) = args.backend {
+            detector.backend = backend;
         }
-        let enabled = match args.classifier {
-            Some(c) => c == ClassifierArg::SvmKnn,
-            None => config.classifier.enabled,
-        };
+        let enabled = args.classifier.unwrap_or(config.classifier.enabled);
         let model_path: Option<PathBuf> = match (&args.classifier_model, &config.classifier.model) {
             (Some(p), _) => Some(p.clone()),
             (None, Some(p)) if p.is_relative() => Some(
-                args.config
-                    .as_deref()
+                config_path
                     .and_then(Path::parent)
                     .map_or_else(|| p.clone(), |d| d.join(p)),
             ),
@@ -114,10 +144,10 @@ impl Setup {
         } else {
             None
         };
-        let setup = Setup {
+        let setup = Settings {
             classifier,
             detector,
-            marker_size_m: args.marker_size.unwrap_or(config.marker_size_m),
+            marker_size_m: args.marker_size_m.unwrap_or(config.marker_size_m),
             fx,
             fy,
             cx: args.cx.or(cam.map(|c| c.intrinsics.cx)),
@@ -138,8 +168,9 @@ impl Setup {
         for (flag, v) in [("--fx", args.fx), ("--fy", args.fy)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
-                    problems.push(format!(
-                        "{flag}: must be a positive focal length in pixels, got {v}"
+                    problems.push(ConfigIssue::new(
+                        flag,
+                        format!("must be a positive focal length in pixels, got {v}"),
                     ));
                 }
             }
@@ -152,38 +183,38 @@ impl Setup {
         ] {
             if let Some(v) = v {
                 if !v.is_finite() {
-                    problems.push(format!(
-                        "{flag}: must be a finite number of pixels, got {v}"
+                    problems.push(ConfigIssue::new(
+                        flag,
+                        format!("must be a finite number of pixels, got {v}"),
                     ));
                 }
             }
         }
-        if let Some(m) = args.marker_size {
+        if let Some(m) = args.marker_size_m {
             if !(m.is_finite() && m > 0.0) {
-                problems.push(format!(
-                    "--marker-size: must be the marker's side in metres, above 0, got {m}"
+                problems.push(ConfigIssue::new(
+                    "--marker-size",
+                    format!("must be the marker's side in metres, above 0, got {m}"),
                 ));
             }
         }
         if problems.is_empty() {
             Ok(setup)
         } else {
-            Err(CliError::Usage(problems))
+            Err(Error::Invalid(problems))
         }
     }
 
-    /// The settings of the configuration file at `config` (or the defaults), with no flags:
-    /// for the commands that take only `--config` (`run`, `step`, `sim`).
-    pub fn from_config(config: Option<&std::path::Path>) -> Result<Setup, CliError> {
-        Self::from_args(&DetectorArgs {
-            config: config.map(std::path::Path::to_path_buf),
-            ..DetectorArgs::default()
-        })
+    /// The settings of the configuration file at `config` (or the defaults), with no
+    /// overrides: for the commands that take only `--config` (`run`, `step`, `sim`).
+    pub fn from_config(config: Option<&Path>) -> Result<Settings, Error> {
+        Self::load(config, &Overrides::default())
     }
 
     /// A detector with these settings.
-    pub fn detector(&self) -> Result<Detector, CliError> {
-        let mut d = Detector::new(self.detector).map_err(CliError::usage)?;
+    pub fn detector(&self) -> Result<Detector, Error> {
+        let mut d = Detector::new(self.detector)
+            .map_err(|e| Error::invalid(format!("detector.{}", e.key), e.problem))?;
         d.set_classifier(self.classifier.clone());
         Ok(d)
     }
@@ -199,25 +230,30 @@ impl Setup {
     }
 
     /// The pose estimator for a `width` x `height` frame.
-    pub fn estimator(&self, width: usize, height: usize) -> Result<PoseEstimator, CliError> {
+    pub fn estimator(&self, width: usize, height: usize) -> Result<PoseEstimator, Error> {
         let [k1, k2] = self.distortion;
         let camera = CameraModel::new(self.intrinsics(width, height), k1, k2);
         camera.validate(width, height).map_err(|e| {
-            CliError::usage(format!(
-                "{} (from --k1/--k2 or the config's [camera]): {}",
-                e.key, e.problem
-            ))
+            Error::invalid(
+                format!("{} (from --k1/--k2 or the config's [camera])", e.key),
+                e.problem,
+            )
         })?;
         PoseEstimator::new(camera, self.marker_size_m, self.pose_model.clone())
-            .map_err(CliError::usage)
+            .map_err(|e| Error::invalid(e.key, e.problem))
     }
 
     /// `[motors]` built for the Pi's PWM pin `layout`: a problem is a usage error naming its
     /// key (every motor path checks the section this way before a motor is touched).
-    pub fn motor_setup(&self, layout: PwmLayout) -> Result<MotorSetup, CliError> {
-        self.motors
-            .build(layout)
-            .map_err(|issues| CliError::Usage(issues.iter().map(ToString::to_string).collect()))
+    pub fn motor_setup(&self, layout: PwmLayout) -> Result<MotorSetup, Error> {
+        self.motors.build(layout).map_err(|issues| {
+            Error::Invalid(
+                issues
+                    .iter()
+                    .map(|i| ConfigIssue::new(i.key.clone(), i.problem.to_string()))
+                    .collect(),
+            )
+        })
     }
 
     /// Warns once on stderr if frames are not the size the configured camera is for.

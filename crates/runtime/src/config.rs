@@ -8,7 +8,6 @@
 //! and control sections arrive with their issues. Every key is optional: a missing key takes
 //! its default.
 
-use std::fmt;
 use std::path::Path;
 
 use follower_control::{ControlConfig, TrackerConfig};
@@ -32,29 +31,7 @@ pub const MAX_SIDE: i64 = 16384;
 /// Largest marker side accepted, metres.
 pub const MAX_MARKER_SIZE_M: f64 = 10.0;
 
-/// One problem in a configuration, named by its key.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct ConfigIssue {
-    /// Dotted key (`camera.fx`), a section name, or the file for a syntax error.
-    pub key: String,
-    /// What is wrong.
-    pub problem: String,
-}
-
-impl ConfigIssue {
-    pub(crate) fn new(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self {
-            key: key.into(),
-            problem: problem.into(),
-        }
-    }
-}
-
-impl fmt::Display for ConfigIssue {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.key, self.problem)
-    }
-}
+pub use follower_core::ConfigIssue;
 
 /// Which detector settings the `[detector]` keys start from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]

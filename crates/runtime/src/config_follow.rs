@@ -8,7 +8,7 @@
 use follower_control::{ControlConfig, TrackerConfig};
 use follower_motor::config::MotorsConfig;
 
-use crate::config::ConfigIssue;
+use follower_core::ConfigIssue;
 
 /// Takes the numbers of `table` into `fields`, reporting unknown keys and values that are not
 /// numbers against `section.key`.
