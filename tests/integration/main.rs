@@ -2,7 +2,6 @@
 //! package) with one module per area. Each test runs the built binary on files it writes
 //! into its own temporary directory; nothing here reads the shared evaluation set.
 
-mod classifier_shipped;
 mod cli_bench;
 mod cli_calibrate;
 mod cli_compare;
@@ -15,13 +14,7 @@ mod cli_run;
 mod cli_sim;
 mod cli_step;
 mod cli_track;
-mod detector_accuracy;
-mod detector_degradation;
-mod detector_hough;
-mod detector_recognition;
-mod detector_robustness;
 mod detector_support;
-mod pose_accuracy;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -3,14 +3,14 @@
 //! and upside down, out to the edges of the 640 x 480 view (fx 604), printed with a 1-unit
 //! paper margin and with none (then the square's edge is 0.5 units from TL). Every case
 //! asserts all four roles (each circle within `max(1 px, 0.1 d)` of its true centre), the
-//! diameters within 10 %, the marker centre within 0.5 px and the bearing of
-//! `range_bearing` within 0.2 degrees of the truth ([`Tolerance::SHARP`]). The tilted
+//! diameters within 10 %, the marker centre within 0.5 px and the bearing of the detected
+//! centre's ray within 0.2 degrees of the truth ([`Tolerance::SHARP`]). The tilted
 //! marker at 0.3 m misses the centre bound (perspective, see
 //! `close_tilted_marker_centre_is_perspective_correct`): an ignored test of its own.
 
 use follower_scene::MarkerPose;
 
-use crate::detector_support::{
+use crate::support::{
     assert_no_failures, run_marker_cases, Case, Tolerance, LARGE_MARKER_M, MARKER_M,
 };
 

@@ -9,7 +9,7 @@ use follower_detector::{Detector, DetectorConfig, Role};
 use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
 
 fn shipped() -> Classifier {
-    let model = Model::from_bytes(include_bytes!("../../config/circle-classifier.bin"))
+    let model = Model::from_bytes(include_bytes!("../../../../config/circle-classifier.bin"))
         .expect("the shipped model loads");
     Classifier::new(model)
 }

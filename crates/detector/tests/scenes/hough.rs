@@ -13,7 +13,7 @@
 use follower_detector::{Backend, Detector, DetectorConfig};
 use follower_scene::{Effects, MarkerPose};
 
-use crate::detector_support::{dist, Case};
+use crate::support::{dist, Case};
 
 /// Largest distance, pixels, from a visible circle's true centre to the nearest candidate.
 const CENTER_PX: f64 = 0.5;

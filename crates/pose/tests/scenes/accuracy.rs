@@ -13,7 +13,7 @@ use follower_detector::Role;
 use follower_pose::{CameraModel, Method, PoseEstimator, PoseModel};
 use follower_scene::{Camera, Effects, MarkerPose, PlacedTarget, Target};
 
-use crate::detector_support::{detect, truth, Case, LARGE_MARKER_M, MARKER_M};
+use crate::{detect, pose_at_pixel, truth, Case, LARGE_MARKER_M, MARKER_M};
 
 /// One rendered case and what the estimate made of it.
 struct Row {
@@ -67,7 +67,7 @@ fn run_case(name: String, side_m: f64, pose: MarkerPose, seed: u64) -> Result<Ro
         .seed(seed);
     let frame = case.scene().render();
     let t = truth(&frame);
-    let (det, _) = detect(&frame);
+    let det = detect(&frame);
     let det = det.ok_or_else(|| format!("{}: not detected", case.describe()))?;
     let camera = CameraModel::pinhole(Camera::default().intrinsics());
     let est = PoseEstimator::new(camera, side_m, PoseModel::Geometric)
@@ -221,7 +221,7 @@ fn partial_views_at_the_image_edge() {
             for (u, roll) in [(640.0 + 0.4 * unit_px, 0.0), (639.0 - 2.2 * unit_px, -45.0)] {
                 let v = 240.0;
                 seed += 1;
-                let pose = crate::detector_support::pose_at_pixel(distance, u, v)
+                let pose = pose_at_pixel(distance, u, v)
                     .yaw(yaw)
                     .pitch(pitch)
                     .roll(roll);
@@ -233,7 +233,7 @@ fn partial_views_at_the_image_edge() {
                 .seed(seed);
                 let frame = case.scene().render();
                 let t = truth(&frame);
-                let Some(det) = detect(&frame).0 else {
+                let Some(det) = detect(&frame) else {
                     table += &format!("not detected: {}\n", case.describe());
                     continue;
                 };

@@ -12,7 +12,7 @@
 use follower_detector::{Fit, Role};
 use follower_scene::{MarkerPose, Target};
 
-use crate::detector_support::{
+use crate::support::{
     assert_no_failures, check_marker, describe_detection, detect, discs_missing_from_candidates,
     pose_at_pixel, run_marker_cases, truth, visible_roles, Case, Tolerance,
 };
@@ -392,7 +392,7 @@ fn known_clutter_false_positives() {
 /// 300 marker-free clutter frames (densities 1, 2 and 4, seeds 0..100): no detection.
 #[test]
 #[ignore = "heavy sweep (300 renders, about 45 s in debug, 13 s in release): \
-            cargo test --release -p follower --test integration -- --ignored"]
+            cargo test --release -p follower-detector --test scenes -- --ignored"]
 fn marker_free_clutter_sweep() {
     let mut failures = Vec::new();
     for density in [1.0, 2.0, 4.0] {

@@ -12,7 +12,7 @@
 
 use follower_scene::{Effects, MarkerPose, Scene};
 
-use crate::detector_support::{assert_no_failures, run_marker_cases, Case, Tolerance};
+use crate::support::{assert_no_failures, run_marker_cases, Case, Tolerance};
 
 /// The bounds for degraded frames (see the module docs).
 const DEGRADED: Tolerance = Tolerance {

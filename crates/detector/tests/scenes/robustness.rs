@@ -13,7 +13,7 @@ use follower_scene::MarkerPose;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-use crate::detector_support::{detector, dist, Case};
+use crate::support::{detector, dist, Case};
 
 /// SplitMix64: a tiny deterministic generator for test content.
 struct Mix(u64);
