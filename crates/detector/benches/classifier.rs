@@ -9,13 +9,13 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughpu
 use follower_detector::classifier::{features, Classifier, Model, FEATURES, MAX_SVMS};
 use follower_detector::filter::Candidate;
 use follower_detector::{Detector, DetectorConfig, GrayView};
-use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, GrayImage, MarkerPose, PlacedTarget, Scene, Target};
 
 /// The shipped model.
 const MODEL: &[u8] = include_bytes!("../../../config/circle-classifier.bin");
 
 /// Six cluttered frames, the marker in half of them.
-fn frames() -> Vec<(usize, usize, Vec<u8>)> {
+fn frames() -> Vec<GrayImage> {
     (0..6u64)
         .map(|i| {
             let mut scene = Scene::default()
@@ -30,8 +30,7 @@ fn frames() -> Vec<(usize, usize, Vec<u8>)> {
                     0.096 / 8.0,
                 ));
             }
-            let r = scene.render();
-            (r.image.width, r.image.height, r.image.data)
+            scene.render().image
         })
         .collect()
 }
@@ -43,10 +42,7 @@ fn classifier(c: &mut Criterion) {
     };
     let clf = Classifier::new(model);
     let frames = frames();
-    let views: Vec<GrayView<'_>> = frames
-        .iter()
-        .filter_map(|(w, h, d)| GrayView::new(d, *w, *h).ok())
-        .collect();
+    let views: Vec<GrayView<'_>> = frames.iter().map(GrayImage::view).collect();
     let mut det = Detector::new(DetectorConfig::default()).unwrap_or_else(|e| panic!("{e}"));
     let mut cands: Vec<(usize, Candidate)> = Vec::new();
     for (i, v) in views.iter().enumerate() {

@@ -1,10 +1,10 @@
 //! Frames shared by the detector's benchmarks (`stages` and `hough`).
 
 use follower_detector::GrayView;
-use follower_scene::{Background, Effects, MarkerPose, PlacedTarget, Scene, Target};
+use follower_scene::{Background, Effects, GrayImage, MarkerPose, PlacedTarget, Scene, Target};
 
 /// Eight cluttered frames: the marker at 0.5..2.5 m, tilted and rolled, some blurred.
-pub fn frames() -> Vec<(usize, usize, Vec<u8>)> {
+pub fn frames() -> Vec<GrayImage> {
     (0..8u64)
         .map(|i| {
             let d = 0.5 + 0.3 * i as f64;
@@ -17,20 +17,18 @@ pub fn frames() -> Vec<(usize, usize, Vec<u8>)> {
             } else {
                 Effects::typical().motion_blur(3.0, 20.0)
             };
-            let r = Scene::default()
+            Scene::default()
                 .with_background(Background::Clutter { density: 1.0 })
                 .with_target(target)
                 .with_effects(effects)
                 .with_seed(i)
-                .render();
-            (r.image.width, r.image.height, r.image.data)
+                .render()
+                .image
         })
         .collect()
 }
 
-pub fn views(frames: &[(usize, usize, Vec<u8>)]) -> Vec<GrayView<'_>> {
-    frames
-        .iter()
-        .filter_map(|(w, h, d)| GrayView::new(d, *w, *h).ok())
-        .collect()
+/// The frames as the detector's views.
+pub fn views(frames: &[GrayImage]) -> Vec<GrayView<'_>> {
+    frames.iter().map(GrayImage::view).collect()
 }
