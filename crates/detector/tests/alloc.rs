@@ -2,145 +2,67 @@
 //! frames of one size, detecting on frames of that size again allocates nothing.
 //!
 //! `follower_scene::alloc_count`'s counting allocator counts the allocations of this thread
-//! only. The frames are drawn here (the scene renderer would hand over its own copy of the
-//! detector's types, since `follower-sim` depends on this crate): the marker's white
-//! square with its four discs at design.md's geometry, through an affine map (rotated, and
-//! squeezed as a tilt would), over a grey background with random dark blobs; one frame cuts
-//! the marker by the image edge and one holds no marker.
+//! only. The frames are rendered by `follower-scene` (before any counting starts): the
+//! 96 mm marker over clutter, rolled, turned upside down and tilted, and cut by the image
+//! edge, and one frame without a marker.
 
-use follower_detector::marker::CIRCLES;
-use follower_detector::{Detection, Detector, DetectorConfig, Fit, GrayView};
+use follower_detector::{Detection, Detector, DetectorConfig, Fit};
 use follower_scene::alloc_count::{count_allocations, Counting};
+use follower_scene::{Background, Camera, GrayImage, MarkerPose, Scene};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-const W: usize = 640;
-const H: usize = 480;
+/// Side of the printed marker, metres.
+const MARKER_M: f64 = 0.096;
 
-/// Where the marker goes: pixel of its top-left corner, pixels per unit, roll (radians,
-/// clockwise) and the squeeze of its x axis (cos of a tilt).
-#[derive(Clone, Copy)]
-struct Placement {
-    origin: [f64; 2],
-    unit_px: f64,
-    roll: f64,
-    squeeze: f64,
+/// The distance at which the default camera (fx 604) sees one marker unit as `unit_px`.
+fn distance_for(unit_px: f64) -> f64 {
+    Camera::default().fx * MARKER_M / 8.0 / unit_px
 }
 
-impl Placement {
-    /// Marker units of pixel position `p` (the inverse of the affine map).
-    fn units_of(&self, p: [f64; 2]) -> [f64; 2] {
-        let (s, c) = self.roll.sin_cos();
-        let (dx, dy) = (p[0] - self.origin[0], p[1] - self.origin[1]);
-        // Forward: p = origin + unit * R(roll) * diag(squeeze, 1) * u.
-        let (rx, ry) = (c * dx + s * dy, -s * dx + c * dy);
-        [rx / (self.unit_px * self.squeeze), ry / self.unit_px]
+/// A 640 x 480 frame of clutter (density 1) from `seed`, with the marker at `marker` if any.
+fn frame(marker: Option<MarkerPose>, seed: u64) -> GrayImage {
+    let mut scene = Scene::default()
+        .with_background(Background::Clutter { density: 1.0 })
+        .with_seed(seed);
+    if let Some(pose) = marker {
+        scene = scene.with_marker(pose, MARKER_M);
     }
+    scene.render().image
 }
 
-/// SplitMix64 for the blobs.
-fn mix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// A frame: grey background (level 120) with 25 random dark blobs from `seed`, then the
-/// marker (paper 220, ink 25, 4 x 4 supersampled) if placed.
-fn frame(marker: Option<Placement>, seed: u64) -> Vec<u8> {
-    let mut img = vec![120u8; W * H];
-    let mut s = seed;
-    for _ in 0..25 {
-        let cx = (mix(&mut s) % W as u64) as f64;
-        let cy = (mix(&mut s) % H as u64) as f64;
-        let r = 2.0 + (mix(&mut s) % 14) as f64;
-        let level = (mix(&mut s) % 70) as u8;
-        for y in (cy - r).max(0.0) as usize..((cy + r + 1.0) as usize).min(H) {
-            for x in (cx - r).max(0.0) as usize..((cx + r + 1.0) as usize).min(W) {
-                if (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r * r {
-                    img[y * W + x] = level;
-                }
-            }
-        }
-    }
-    let Some(m) = marker else {
-        return img;
-    };
-    for y in 0..H {
-        for x in 0..W {
-            let mut sum = 0.0;
-            let mut on_paper = false;
-            for sy in 0..4 {
-                for sx in 0..4 {
-                    let p = [
-                        x as f64 - 0.375 + 0.25 * f64::from(sx),
-                        y as f64 - 0.375 + 0.25 * f64::from(sy),
-                    ];
-                    let [u, v] = m.units_of(p);
-                    if !((0.0..=8.0).contains(&u) && (0.0..=8.0).contains(&v)) {
-                        sum += f64::from(img[y * W + x]);
-                        continue;
-                    }
-                    on_paper = true;
-                    let ink = CIRCLES.iter().any(|c| {
-                        (u - c.center[0]).powi(2) + (v - c.center[1]).powi(2)
-                            <= (c.diameter / 2.0).powi(2)
-                    });
-                    sum += if ink { 25.0 } else { 220.0 };
-                }
-            }
-            if on_paper {
-                img[y * W + x] = (sum / 16.0).round() as u8;
-            }
-        }
-    }
-    img
-}
-
-/// The test frames: three markers in view (one rolled, one turned upside down and squeezed
-/// as by a 40-degree tilt, one cut by the left edge so that only TR and BR are in view) and
-/// one frame without a marker.
-fn frames() -> Vec<Vec<u8>> {
-    let deg = std::f64::consts::PI / 180.0;
+/// The test frames: three markers in view (one rolled, one turned upside down and tilted 40
+/// degrees, one with its centre on the left edge so that only TR and BR are in view) and one
+/// frame without a marker.
+fn frames() -> Vec<GrayImage> {
+    // The bearing whose ray meets the left edge (u = 0) of the default camera.
+    let cam = Camera::default();
+    let left_edge_deg = (-cam.cx / cam.fx).atan().to_degrees();
     vec![
         frame(
-            Some(Placement {
-                origin: [250.0, 150.0],
-                unit_px: 10.0,
-                roll: 20.0 * deg,
-                squeeze: 1.0,
-            }),
+            Some(MarkerPose::at(distance_for(10.0), -6.0, 4.0).roll(20.0)),
             1,
         ),
         frame(
-            Some(Placement {
-                origin: [450.0, 400.0],
-                unit_px: 7.0,
-                roll: 190.0 * deg,
-                squeeze: (40.0 * deg).cos(),
-            }),
+            Some(
+                MarkerPose::at(distance_for(7.0), 12.0, -12.0)
+                    .yaw(40.0)
+                    .roll(190.0),
+            ),
             2,
         ),
         frame(
-            Some(Placement {
-                origin: [-36.0, 200.0],
-                unit_px: 9.0,
-                roll: 0.0,
-                squeeze: 1.0,
-            }),
+            Some(MarkerPose::at(distance_for(9.0), left_edge_deg, 0.0)),
             3,
         ),
         frame(None, 4),
     ]
 }
 
-fn detect_all(d: &mut Detector, frames: &[Vec<u8>], out: &mut [Option<Detection>]) {
+fn detect_all(d: &mut Detector, frames: &[GrayImage], out: &mut [Option<Detection>]) {
     for (f, o) in frames.iter().zip(out.iter_mut()) {
-        let view = GrayView::new(f, W, H).expect("a 640x480 buffer");
-        *o = d.detect(&view);
+        *o = d.detect(&f.view());
     }
 }
 
@@ -241,7 +163,7 @@ fn steady_state_with_the_classifier_allocates_nothing() {
     // The classifier was asked: recognition judged candidates of the frames.
     let mut judged = 0;
     for f in &frames {
-        d.detect(&GrayView::new(f, W, H).expect("a 640x480 buffer"));
+        d.detect(&f.view());
         judged += d.stats().judged;
     }
     assert!(judged > 0, "the classifier judged no candidate");
