@@ -354,10 +354,11 @@ pub fn refine(
 mod tests {
     use super::*;
     use crate::label::Labeler;
-    use crate::testutil::{similarity, Canvas};
+    use crate::testutil::{level, Sheet};
     use crate::threshold::{BitImage, Thresholder};
+    use follower_scene::{Disc, GrayImage, Target};
 
-    fn candidates(c: &Canvas, cfg: &DetectorConfig) -> Vec<Candidate> {
+    fn candidates(c: &GrayImage, cfg: &DetectorConfig) -> Vec<Candidate> {
         let view = c.view();
         let mut bits = BitImage::default();
         Thresholder::default().binarize(&view, cfg, &mut bits);
@@ -368,24 +369,28 @@ mod tests {
         out
     }
 
-    /// One shape drawn dark on a white patch at (x, y) in a grey frame.
-    fn one(shape: impl Fn([f64; 2]) -> bool, ink: u8) -> Canvas {
-        let mut c = Canvas::new(120, 100, 90);
-        let id = similarity(1.0, 0.0, [0.0, 0.0]);
-        c.paint(&id, 220, |u| {
-            (20.0..100.0).contains(&u[0]) && (15.0..85.0).contains(&u[1])
-        });
-        c.paint(&id, ink, shape);
-        c
+    /// The white patch (level 220) of [`one`]'s frames, pixels.
+    const PATCH: [f64; 4] = [20.0, 15.0, 100.0, 85.0];
+
+    /// One shape, drawn by `shape`, on a white patch in a 120 x 100 grey (90) frame.
+    fn one(shape: impl FnOnce(Sheet) -> Sheet) -> GrayImage {
+        shape(Sheet::new(120, 100, 90).paper(PATCH, 220, &[], 0)).image()
+    }
+
+    /// One disc of level `ink` on the white patch.
+    fn disc(center: [f64; 2], diameter: f64, ink: u8) -> GrayImage {
+        one(|s| s.paper(PATCH, 220, &[(center, diameter)], ink))
+    }
+
+    /// One dark (20) rectangle `[x0, y0, x1, y1]` on the white patch.
+    fn rect(r: [f64; 4]) -> GrayImage {
+        one(|s| s.paper(r, 20, &[], 0))
     }
 
     #[test]
     fn a_disc_is_a_candidate_at_its_sub_pixel_centre() {
         for (cx, cy, d) in [(60.3, 50.7, 20.0), (55.5, 44.25, 7.0), (61.0, 52.0, 34.0)] {
-            let c = one(
-                |u| (u[0] - cx).powi(2) + (u[1] - cy).powi(2) <= d * d / 4.0,
-                20,
-            );
+            let c = disc([cx, cy], d, 20);
             let cands = candidates(&c, &DetectorConfig::default());
             assert_eq!(cands.len(), 1, "disc {d}");
             // Small ones are refined when selected; refine the others here.
@@ -415,31 +420,31 @@ mod tests {
     #[test]
     fn squares_faint_blobs_and_thin_bars_are_not_candidates() {
         let cfg = DetectorConfig::default();
-        let square = one(
-            |u| (50.0..70.0).contains(&u[0]) && (40.0..60.0).contains(&u[1]),
-            20,
-        );
+        let square = rect([50.0, 40.0, 70.0, 60.0]);
         assert!(candidates(&square, &cfg).is_empty(), "square");
-        let bar = one(
-            |u| (30.0..90.0).contains(&u[0]) && (48.0..52.0).contains(&u[1]),
-            20,
-        );
+        let bar = rect([30.0, 48.0, 90.0, 52.0]);
         assert!(candidates(&bar, &cfg).is_empty(), "bar");
         // Ink at 85% of the paper's brightness: too faint for printed ink.
-        let faint = one(
-            |u| (u[0] - 60.0).powi(2) + (u[1] - 50.0).powi(2) <= 100.0,
-            187,
-        );
+        let faint = disc([60.0, 50.0], 20.0, 187);
         assert!(candidates(&faint, &cfg).is_empty(), "faint");
     }
 
     #[test]
     fn seed_mode_needs_a_facing_circle_and_default_takes_a_tilted_one() {
-        // An ellipse with axis ratio 0.6 (the circle tilted 53 degrees).
-        let tilted = one(
-            |u| ((u[0] - 60.0) / 12.0).powi(2) + ((u[1] - 50.0) / 7.2).powi(2) <= 1.0,
-            20,
-        );
+        // An ellipse with axis ratio 0.6: a 24 px circle pitched by acos(0.6) = 53 degrees
+        // about its centre (60, 50), the frame's principal point, on paper as white as the
+        // patch.
+        let circle = Target::custom(
+            [30.0, 30.0],
+            vec![Disc {
+                center: [15.0, 15.0],
+                diameter: 24.0,
+                role: None,
+            }],
+        )
+        .with_paper(level(220))
+        .with_ink(level(20));
+        let tilted = one(|s| s.turned(circle, 1.0, [0.0, 0.6f64.acos().to_degrees(), 0.0]));
         assert_eq!(candidates(&tilted, &DetectorConfig::default()).len(), 1);
         assert!(candidates(&tilted, &DetectorConfig::seed()).is_empty());
     }

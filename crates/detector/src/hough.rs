@@ -953,9 +953,10 @@ fn measure(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{similarity, Canvas};
+    use crate::testutil::Sheet;
+    use follower_scene::{Effects, GrayImage};
 
-    fn find(c: &Canvas) -> Vec<Candidate> {
+    fn find(c: &GrayImage) -> Vec<Candidate> {
         let cfg = DetectorConfig {
             backend: crate::Backend::Hough,
             ..DetectorConfig::default()
@@ -967,21 +968,15 @@ mod tests {
 
     #[test]
     fn discs_are_found_at_their_sub_pixel_centres() {
-        let mut c = Canvas::new(200, 150, 90);
-        let id = similarity(1.0, 0.0, [0.0, 0.0]);
-        c.paint(&id, 220, |u| {
-            (10.0..190.0).contains(&u[0]) && (10.0..140.0).contains(&u[1])
-        });
         let discs = [
             (50.3, 40.7, 24.0),
             (140.6, 52.2, 9.0),
             (100.25, 105.5, 40.0),
         ];
-        for &(x, y, d) in &discs {
-            c.paint(&id, 25, |u| {
-                (u[0] - x).powi(2) + (u[1] - y).powi(2) <= d * d / 4.0
-            });
-        }
+        let drawn: Vec<_> = discs.iter().map(|&(x, y, d)| ([x, y], d)).collect();
+        let c = Sheet::new(200, 150, 90)
+            .paper([10.0, 10.0, 190.0, 140.0], 220, &drawn, 25)
+            .image();
         let found = find(&c);
         for &(x, y, d) in &discs {
             let k = found
@@ -1048,15 +1043,12 @@ mod tests {
 
     #[test]
     fn ray_walks_agree_with_the_bounds_tested_walk_inside_and_at_the_border() {
-        // A dark disc on a textured frame, and rays from everywhere in every direction.
-        let mut c = Canvas::new(48, 40, 200);
-        for (i, p) in c.px.iter_mut().enumerate() {
-            *p = (i * 37 % 97 + 120) as u8;
-        }
-        let id = similarity(1.0, 0.0, [0.0, 0.0]);
-        c.paint(&id, 20, |u| {
-            (u[0] - 20.0).powi(2) + (u[1] - 18.0).powi(2) <= 100.0
-        });
+        // A dark disc on a frame textured by noise, and rays from everywhere in every
+        // direction.
+        let c = Sheet::new(48, 40, 200)
+            .paper([-1.0, -1.0, 49.0, 41.0], 170, &[([20.0, 18.0], 20.0)], 20)
+            .effects(Effects::none().noise(25.0))
+            .image();
         let img = c.view();
         let mut exits = 0;
         for y in 0..img.height() {
@@ -1082,23 +1074,28 @@ mod tests {
     fn a_reused_finder_answers_as_a_new_one() {
         // The accumulator is cleared by the votes of each frame and the peak map by its
         // peaks: nothing of one frame may leak into the next.
-        let id = similarity(1.0, 0.0, [0.0, 0.0]);
-        let mut a = Canvas::new(160, 120, 210);
-        for &(x, y, d) in &[(40.3, 50.2, 14.0), (110.6, 60.1, 30.0), (80.0, 95.0, 6.0)] {
-            a.paint(&id, 30, |u| {
-                (u[0] - x).powi(2) + (u[1] - y).powi(2) <= d * d / 4.0
-            });
-        }
-        let mut b = Canvas::new(160, 120, 210);
-        b.paint(&id, 30, |u| {
-            (u[0] - 70.0).powi(2) + (u[1] - 55.0).powi(2) <= 64.0
-        });
+        let whole = [-1.0, -1.0, 161.0, 121.0];
+        let a = Sheet::new(160, 120, 210)
+            .paper(
+                whole,
+                210,
+                &[
+                    ([40.3, 50.2], 14.0),
+                    ([110.6, 60.1], 30.0),
+                    ([80.0, 95.0], 6.0),
+                ],
+                30,
+            )
+            .image();
+        let b = Sheet::new(160, 120, 210)
+            .paper(whole, 210, &[([70.0, 55.0], 16.0)], 30)
+            .image();
         let cfg = DetectorConfig {
             backend: crate::Backend::Hough,
             ..DetectorConfig::default()
         };
         let filter = CandidateFilter::new(&cfg);
-        let run = |f: &mut HoughFinder, c: &Canvas| {
+        let run = |f: &mut HoughFinder, c: &GrayImage| {
             let mut out = Vec::new();
             f.find(&c.view(), &cfg, &filter, &mut out);
             out
@@ -1129,14 +1126,12 @@ mod tests {
 
     #[test]
     fn a_blank_or_tiny_frame_gives_nothing_and_a_bright_disc_is_ignored() {
-        assert!(find(&Canvas::new(100, 80, 200)).is_empty());
-        assert!(find(&Canvas::new(7, 7, 0)).is_empty());
+        assert!(find(&Sheet::new(100, 80, 200).image()).is_empty());
+        assert!(find(&Sheet::new(7, 7, 0).image()).is_empty());
         // A white disc on grey: its gradient points inwards, it gets no dark-centre votes.
-        let mut c = Canvas::new(100, 80, 60);
-        let id = similarity(1.0, 0.0, [0.0, 0.0]);
-        c.paint(&id, 230, |u| {
-            (u[0] - 50.0).powi(2) + (u[1] - 40.0).powi(2) <= 225.0
-        });
+        let c = Sheet::new(100, 80, 60)
+            .paper([-1.0, -1.0, 101.0, 81.0], 60, &[([50.0, 40.0], 30.0)], 230)
+            .image();
         assert!(find(&c).is_empty());
     }
 }

@@ -885,34 +885,34 @@ fn final_map(h: &Hypothesis, aff: &Affine) -> Option<[[f64; 3]; 3]> {
 
 #[cfg(test)]
 mod tests {
+    use follower_scene::{GrayImage, Target};
+
     use crate::marker::{Role, CIRCLES};
-    use crate::testutil::{apply, similarity, Canvas};
+    use crate::testutil::{marker, Sheet};
     use crate::{Detector, DetectorConfig, Fit};
 
-    fn detect(c: &Canvas) -> Option<crate::Detection> {
+    fn detect(img: &GrayImage) -> Option<crate::Detection> {
         Detector::new(DetectorConfig::default())
             .ok()?
-            .detect(&c.view())
+            .detect(&img.view())
     }
 
     #[test]
     fn every_roll_assigns_every_role() {
         for roll in [0.0, 37.0, 90.0, 145.0, 180.0, -100.0, -30.0] {
             // 14 px per unit, centred at (160, 120): the marker centre (4, 4) lands there.
-            let mut a = similarity(14.0, roll, [0.0, 0.0]);
-            let c = apply(&a, [4.0, 4.0]);
-            a[0][2] = 160.0 - c[0];
-            a[1][2] = 120.0 - c[1];
-            let mut canvas = Canvas::new(320, 240, 90);
-            canvas.marker(a);
-            let d = detect(&canvas).unwrap_or_else(|| panic!("roll {roll}: not found"));
+            let frame = Sheet::new(320, 240, 90)
+                .turned(marker(), 14.0, [0.0, 0.0, roll])
+                .render();
+            let truth = frame.marker().expect("the marker's truth");
+            let d = detect(&frame.image).unwrap_or_else(|| panic!("roll {roll}: not found"));
             assert_eq!(d.fit, Fit::FourCircles, "roll {roll}");
             for spec in CIRCLES {
                 let seen = d
                     .circle(spec.role)
                     .unwrap_or_else(|| panic!("{:?}", spec.role));
-                let truth = apply(&a, spec.center);
-                let err = (seen.center[0] - truth[0]).hypot(seen.center[1] - truth[1]);
+                let want = truth.circles[spec.role.index()].center_px;
+                let err = (seen.center[0] - want[0]).hypot(seen.center[1] - want[1]);
                 assert!(err < 0.15, "roll {roll} {:?}: {err} px", spec.role);
                 let d_true = 14.0 * spec.diameter;
                 assert!(
@@ -926,32 +926,26 @@ mod tests {
 
     #[test]
     fn a_mirrored_marker_and_wrong_diameters_are_refused() {
-        let a = similarity(14.0, 12.0, [110.0, 60.0]);
-        let mirrored: Vec<_> = CIRCLES
-            .iter()
-            .map(|c| ([8.0 - c.center[0], c.center[1]], c.diameter))
-            .collect();
-        let equal: Vec<_> = CIRCLES.iter().map(|c| (c.center, 2.5)).collect();
-        let swapped: Vec<_> = CIRCLES
-            .iter()
-            .map(|c| {
-                let d = match c.role {
-                    Role::TR => 1.5,
-                    Role::BR => 2.5,
-                    _ => c.diameter,
-                };
-                (c.center, d)
-            })
-            .collect();
-        for (name, discs) in [
-            ("mirrored", mirrored),
-            ("equal", equal),
-            ("swapped", swapped),
+        let mut swapped = [0.0; 4];
+        for c in CIRCLES {
+            swapped[c.role.index()] = match c.role {
+                Role::TR => 1.5,
+                Role::BR => 2.5,
+                _ => c.diameter,
+            };
+        }
+        for (name, target) in [
+            ("mirrored", Target::mirrored_marker()),
+            ("equal", Target::equal_square()),
+            ("swapped", Target::ratios(&swapped)),
         ] {
-            let mut canvas = Canvas::new(320, 240, 90);
-            canvas.target(a, 1.0, &discs);
+            let m = marker();
+            let target = target.with_margin(1.0).with_paper(m.paper).with_ink(m.ink);
+            let img = Sheet::new(320, 240, 90)
+                .turned(target, 14.0, [0.0, 0.0, 12.0])
+                .image();
             let mut det = Detector::new(DetectorConfig::default()).expect("defaults validate");
-            assert!(det.detect(&canvas.view()).is_none(), "{name} detected");
+            assert!(det.detect(&img.view()).is_none(), "{name} detected");
             // Refused by recognition: every disc was a candidate.
             assert_eq!(det.candidates().len(), 4, "{name}");
         }
@@ -959,13 +953,14 @@ mod tests {
 
     #[test]
     fn a_marker_cut_by_the_edge_is_found_by_two_circles() {
-        // TL and BL outside the left edge: TR and BR (35 and 21 px) remain.
-        let mut canvas = Canvas::new(320, 240, 90);
-        canvas.marker(similarity(14.0, 0.0, [-56.0, 60.0]));
-        let d = detect(&canvas).expect("cut marker found");
+        // 14 px per unit, the marker's corner at (-56, 60): TL and BL outside the left edge,
+        // TR and BR (35 and 21 px) remain, the centre (4, 4) at (0, 116).
+        let img = Sheet::new(320, 240, 90)
+            .placed(marker(), 14.0, [-56.0, 60.0])
+            .image();
+        let d = detect(&img).expect("cut marker found");
         assert_eq!(d.fit, Fit::TwoCircles);
         assert!(d.circle(Role::TR).is_some() && d.circle(Role::BR).is_some());
-        let truth = apply(&similarity(14.0, 0.0, [-56.0, 60.0]), [4.0, 4.0]);
-        assert!((d.center_px[0] - truth[0]).hypot(d.center_px[1] - truth[1]) < 1.0);
+        assert!(d.center_px[0].hypot(d.center_px[1] - 116.0) < 1.0);
     }
 }
