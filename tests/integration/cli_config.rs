@@ -39,7 +39,38 @@ fn unknown_keys_and_sections_are_named() {
     assert_eq!(o.status.code(), Some(2));
     let keys = error_keys(&o);
     assert!(keys.contains(&"camera.focal".to_string()), "{keys:?}");
-    assert!(keys.contains(&"motors".to_string()), "{keys:?}");
+    assert!(keys.contains(&"motors.left_pin".to_string()), "{keys:?}");
+    assert!(
+        stderr(&o).contains("error: camera.focal: unknown key (expected one of: width, height"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn wrong_types_and_non_tables_name_their_full_key() {
+    let o = check(
+        "[motors]
+wheel_base_m = \"wide\"
+[motors.left]
+pwm_pin = -1
+",
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        error_keys(&o),
+        ["motors.wheel_base_m", "motors.left.pwm_pin"]
+    );
+    let o = check(
+        "motors = 3
+",
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).starts_with("error: motors: must be a table"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -71,6 +102,7 @@ fn wrong_types_and_syntax_errors_are_exit_2() {
     let o = check("[detector\n");
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).starts_with("error: "), "{}", stderr(&o));
+    assert!(stderr(&o).contains("at line 1, column"), "{}", stderr(&o));
     let o = run(["check-config", "/nonexistent/follower.toml"]);
     assert_eq!(o.status.code(), Some(2));
 }

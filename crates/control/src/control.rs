@@ -23,7 +23,9 @@
 
 use std::time::Duration;
 
-use crate::error::{check_range, ControlError};
+use follower_core::ConfigIssue;
+
+use crate::error::{check_range, first};
 
 /// Gains of a PID term.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,17 +92,25 @@ impl Default for ControlConfig {
 }
 
 impl ControlConfig {
-    /// Checks every setting; the error names its `control.*` key.
-    pub fn validate(&self) -> Result<(), ControlError> {
-        check_range(
-            "control.follow_distance_m",
-            self.follow_distance_m,
-            0.05,
-            20.0,
-        )?;
-        check_range("control.min_distance_m", self.min_distance_m, 0.0, 20.0)?;
-        if self.min_distance_m >= self.follow_distance_m {
-            return Err(ControlError::new(
+    /// Every setting out of its range, each named by its `control.*` key; empty when valid.
+    pub fn issues(&self) -> Vec<ConfigIssue> {
+        let range = |fields: &[(&str, f64, f64, f64)]| -> Vec<ConfigIssue> {
+            fields
+                .iter()
+                .filter_map(|&(key, v, lo, hi)| check_range(key, v, lo, hi))
+                .collect()
+        };
+        let mut issues = range(&[
+            (
+                "control.follow_distance_m",
+                self.follow_distance_m,
+                0.05,
+                20.0,
+            ),
+            ("control.min_distance_m", self.min_distance_m, 0.0, 20.0),
+        ]);
+        if issues.is_empty() && self.min_distance_m >= self.follow_distance_m {
+            issues.push(ConfigIssue::new(
                 "control.min_distance_m",
                 format!(
                     "must be below control.follow_distance_m ({}), got {}",
@@ -108,33 +118,36 @@ impl ControlConfig {
                 ),
             ));
         }
-        check_range("control.max_linear_m_s", self.max_linear_m_s, 0.0, 10.0)?;
-        check_range(
-            "control.max_angular_rad_s",
-            self.max_angular_rad_s,
-            0.0,
-            50.0,
-        )?;
-        for (k, v) in [
-            ("control.distance_kp", self.distance.kp),
-            ("control.distance_ki", self.distance.ki),
-            ("control.distance_kd", self.distance.kd),
-            ("control.heading_kp", self.heading.kp),
-            ("control.heading_ki", self.heading.ki),
-            ("control.heading_kd", self.heading.kd),
-        ] {
-            check_range(k, v, 0.0, 100.0)?;
-        }
-        check_range(
-            "control.turn_in_place_deg",
-            self.turn_in_place_deg,
-            0.0,
-            180.0,
-        )?;
-        check_range("control.search_after_s", self.search_after_s, 0.0, 3600.0)?;
-        check_range("control.search_rad_s", self.search_rad_s, 0.0, 10.0)?;
-        check_range("control.search_max_s", self.search_max_s, 0.0, 3600.0)?;
-        Ok(())
+        issues.extend(range(&[
+            ("control.max_linear_m_s", self.max_linear_m_s, 0.0, 10.0),
+            (
+                "control.max_angular_rad_s",
+                self.max_angular_rad_s,
+                0.0,
+                50.0,
+            ),
+            ("control.distance_kp", self.distance.kp, 0.0, 100.0),
+            ("control.distance_ki", self.distance.ki, 0.0, 100.0),
+            ("control.distance_kd", self.distance.kd, 0.0, 100.0),
+            ("control.heading_kp", self.heading.kp, 0.0, 100.0),
+            ("control.heading_ki", self.heading.ki, 0.0, 100.0),
+            ("control.heading_kd", self.heading.kd, 0.0, 100.0),
+            (
+                "control.turn_in_place_deg",
+                self.turn_in_place_deg,
+                0.0,
+                180.0,
+            ),
+            ("control.search_after_s", self.search_after_s, 0.0, 3600.0),
+            ("control.search_rad_s", self.search_rad_s, 0.0, 10.0),
+            ("control.search_max_s", self.search_max_s, 0.0, 3600.0),
+        ]));
+        issues
+    }
+
+    /// Checks every setting; the error is the first of [`ControlConfig::issues`].
+    pub fn validate(&self) -> Result<(), ConfigIssue> {
+        first(self.issues())
     }
 }
 
@@ -229,7 +242,7 @@ pub struct Controller {
 
 impl Controller {
     /// A controller with validated settings.
-    pub fn new(config: ControlConfig) -> Result<Self, ControlError> {
+    pub fn new(config: ControlConfig) -> Result<Self, ConfigIssue> {
         config.validate()?;
         Ok(Self {
             config,
@@ -432,5 +445,8 @@ mod tests {
         let mut cfg = ControlConfig::default();
         cfg.heading.kp = -1.0;
         assert_eq!(Controller::new(cfg).unwrap_err().key, "control.heading_kp");
+        cfg.search_rad_s = f64::NAN;
+        let keys: Vec<String> = cfg.issues().into_iter().map(|i| i.key).collect();
+        assert_eq!(keys, ["control.heading_kp", "control.search_rad_s"]);
     }
 }

@@ -1,40 +1,24 @@
-//! Typed errors of the control crate.
+//! The control crate's settings problems: each a `follower_core::ConfigIssue` named by its key
+//! in the configuration file (`tracking.lost_timeout_s`, `control.follow_distance_m`).
 
-use thiserror::Error;
+use follower_core::ConfigIssue;
 
-/// A tracker or controller setting out of range; `key` is relative to the configuration file
-/// (`tracking.coast_s`, `control.follow_distance_m`).
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("{key}: {problem}")]
-pub struct ControlError {
-    /// The configuration key.
-    pub key: &'static str,
-    /// What is wrong with it.
-    pub problem: String,
-}
-
-impl ControlError {
-    pub(crate) fn new(key: &'static str, problem: impl Into<String>) -> Self {
-        Self {
-            key,
-            problem: problem.into(),
-        }
-    }
-}
-
-/// Checks that `value` is finite and in `lo..=hi`.
-pub(crate) fn check_range(
-    key: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<(), ControlError> {
+/// The problem of `value` under `key` unless it is finite and in `lo..=hi`.
+pub(crate) fn check_range(key: &str, value: f64, lo: f64, hi: f64) -> Option<ConfigIssue> {
     if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
+        None
     } else {
-        Err(ControlError::new(
+        Some(ConfigIssue::new(
             key,
             format!("must be a number in {lo}..={hi}, got {value}"),
         ))
+    }
+}
+
+/// The first of `issues`, as a validation result.
+pub(crate) fn first(issues: Vec<ConfigIssue>) -> Result<(), ConfigIssue> {
+    match issues.into_iter().next() {
+        Some(issue) => Err(issue),
+        None => Ok(()),
     }
 }

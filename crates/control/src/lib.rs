@@ -21,5 +21,5 @@ pub mod kalman;
 pub mod track;
 
 pub use control::{ControlConfig, ControlInput, ControlOutput, Controller, Mode, PidGains};
-pub use error::ControlError;
+pub use follower_core::ConfigIssue;
 pub use track::{Observation, Region, TrackEstimate, Tracker, TrackerConfig};

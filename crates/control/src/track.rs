@@ -26,7 +26,9 @@
 
 use std::time::Duration;
 
-use crate::error::{check_range, ControlError};
+use follower_core::ConfigIssue;
+
+use crate::error::{check_range, first};
 use crate::kalman::Cv1;
 
 /// Tracker settings (`[tracking]` in the configuration file).
@@ -71,48 +73,58 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
-    /// Checks every setting; the error names its `tracking.*` key.
-    pub fn validate(&self) -> Result<(), ControlError> {
-        check_range("tracking.lost_timeout_s", self.lost_timeout_s, 0.0, 60.0)?;
-        check_range("tracking.accel_px_s2", self.accel_px_s2, 1e-3, 1e7)?;
-        check_range(
-            "tracking.accel_distance_m_s2",
-            self.accel_distance_m_s2,
-            1e-6,
-            1e3,
-        )?;
-        check_range(
-            "tracking.accel_bearing_deg_s2",
-            self.accel_bearing_deg_s2,
-            1e-3,
-            1e6,
-        )?;
-        check_range(
-            "tracking.sigma_center_px",
-            self.sigma_center_px,
-            1e-3,
-            100.0,
-        )?;
-        check_range(
-            "tracking.sigma_distance_frac",
-            self.sigma_distance_frac,
-            1e-5,
-            1.0,
-        )?;
-        check_range(
-            "tracking.sigma_bearing_deg",
-            self.sigma_bearing_deg,
-            1e-5,
-            10.0,
-        )?;
-        check_range("tracking.region_margin", self.region_margin, 0.1, 20.0)?;
+    /// Every setting out of its range, each named by its `tracking.*` key; empty when valid.
+    pub fn issues(&self) -> Vec<ConfigIssue> {
+        let mut issues: Vec<ConfigIssue> = [
+            ("tracking.lost_timeout_s", self.lost_timeout_s, 0.0, 60.0),
+            ("tracking.accel_px_s2", self.accel_px_s2, 1e-3, 1e7),
+            (
+                "tracking.accel_distance_m_s2",
+                self.accel_distance_m_s2,
+                1e-6,
+                1e3,
+            ),
+            (
+                "tracking.accel_bearing_deg_s2",
+                self.accel_bearing_deg_s2,
+                1e-3,
+                1e6,
+            ),
+            (
+                "tracking.sigma_center_px",
+                self.sigma_center_px,
+                1e-3,
+                100.0,
+            ),
+            (
+                "tracking.sigma_distance_frac",
+                self.sigma_distance_frac,
+                1e-5,
+                1.0,
+            ),
+            (
+                "tracking.sigma_bearing_deg",
+                self.sigma_bearing_deg,
+                1e-5,
+                10.0,
+            ),
+            ("tracking.region_margin", self.region_margin, 0.1, 20.0),
+        ]
+        .into_iter()
+        .filter_map(|(key, v, lo, hi)| check_range(key, v, lo, hi))
+        .collect();
         if self.full_frame_every == 0 {
-            return Err(ControlError::new(
+            issues.push(ConfigIssue::new(
                 "tracking.full_frame_every",
                 "must be at least 1 (1 searches the full frame every time)",
             ));
         }
-        Ok(())
+        issues
+    }
+
+    /// Checks every setting; the error is the first of [`TrackerConfig::issues`].
+    pub fn validate(&self) -> Result<(), ConfigIssue> {
+        first(self.issues())
     }
 }
 
@@ -202,7 +214,7 @@ fn secs(d: Duration) -> f64 {
 
 impl Tracker {
     /// A tracker with validated settings.
-    pub fn new(config: TrackerConfig) -> Result<Self, ControlError> {
+    pub fn new(config: TrackerConfig) -> Result<Self, ConfigIssue> {
         config.validate()?;
         Ok(Self {
             config,
@@ -467,6 +479,21 @@ mod tests {
             ..TrackerConfig::default()
         };
         assert_eq!(Tracker::new(c).unwrap_err().key, "tracking.lost_timeout_s");
+        let c = TrackerConfig {
+            lost_timeout_s: -1.0,
+            region_margin: 0.0,
+            full_frame_every: 0,
+            ..TrackerConfig::default()
+        };
+        let keys: Vec<String> = c.issues().into_iter().map(|i| i.key).collect();
+        assert_eq!(
+            keys,
+            [
+                "tracking.lost_timeout_s",
+                "tracking.region_margin",
+                "tracking.full_frame_every"
+            ]
+        );
         let mut t = tracker();
         t.observe(&obs(0, f64::NAN, 1.0));
         assert!(t.estimate(Duration::ZERO).is_none());

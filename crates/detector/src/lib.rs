@@ -47,13 +47,13 @@ pub mod threshold;
 #[cfg(test)]
 mod testutil;
 
-pub use config::{Backend, DetectorConfig, ShapeMode, ThresholdMode};
+pub use config::{Backend, ClassifierChoice, DetectorConfig, ShapeMode, ThresholdMode};
 pub use detection::{CircleObservation, Detection, Fit};
-pub use error::ConfigError;
+pub use error::UnknownName;
 // The shared vocabulary lives in `follower-core`; re-exported so that a user of the detector
 // alone names one crate.
 pub use follower_core::{image, marker, pinhole};
-pub use follower_core::{GrayView, ImageError, Intrinsics, Role};
+pub use follower_core::{ConfigIssue, GrayView, ImageError, Intrinsics, Role};
 
 use filter::{Candidate, CandidateFilter};
 use label::Labeler;
@@ -102,8 +102,9 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// A detector with validated settings.
-    pub fn new(config: DetectorConfig) -> Result<Self, ConfigError> {
+    /// A detector with validated settings; the error is the first bad one
+    /// ([`DetectorConfig::issues`] lists them all).
+    pub fn new(config: DetectorConfig) -> Result<Self, ConfigIssue> {
         config.validate()?;
         Ok(Self {
             config,

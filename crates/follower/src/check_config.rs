@@ -1,8 +1,6 @@
 //! `follower check-config FILE`: exit 0 for a valid file; otherwise one
 //! `error: <key>: <problem>` line per problem (all of them) and exit 2.
 
-use follower_detector::{ShapeMode, ThresholdMode};
-
 use follower_pose::PoseModel;
 
 use crate::cli::CheckConfigArgs;
@@ -27,15 +25,7 @@ pub fn run(args: &CheckConfigArgs) -> Result<(), CliError> {
         ),
         None => "camera from flags or per-frame defaults".to_string(),
     };
-    let d = &config.detector;
-    let threshold = match d.threshold {
-        ThresholdMode::Adaptive => "adaptive",
-        ThresholdMode::Otsu => "otsu",
-    };
-    let shape = match d.shape {
-        ShapeMode::Ellipse => "ellipse",
-        ShapeMode::BoundingBox => "bbox",
-    };
+    let (threshold, shape) = (config.detector.threshold, config.detector.shape);
     let pose = match &config.pose {
         PoseModel::Geometric => "pose geometric".to_string(),
         PoseModel::Thesis(t) => format!(

@@ -2,8 +2,11 @@
 //! subcommand modules turn these values into checked settings.
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use follower_detector::{Backend, ClassifierChoice, UnknownName};
 use follower_runtime::daemon::RunOptions;
 use follower_runtime::{Overrides, Settings};
 
@@ -57,23 +60,13 @@ pub enum Command {
     Compare(crate::compare::CompareArgs),
 }
 
-/// Candidate-finding backend of the detector.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Backend {
-    /// Connected components (threshold, opening, labelling).
-    Cc,
-    /// Gradient Hough circle transform on the grey levels.
-    Hough,
-}
-
-/// Circle classifier of the candidates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ClassifierArg {
-    /// No classifier: every candidate that passes the filters goes to recognition.
-    None,
-    /// Linear SVMs (one per circle-size subclass and non-circle), then k-NN on their
-    /// prediction vectors.
-    SvmKnn,
+/// A parser of one of `T`'s names (the detector's [`Backend`], [`ClassifierChoice`]): the
+/// names, and the help's list of them, are the detector's own.
+fn by_name<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+where
+    T: FromStr<Err = UnknownName> + Clone + Send + Sync + 'static,
+{
+    PossibleValuesParser::new(names).try_map(|name| name.parse::<T>())
 }
 
 /// Options shared by `detect` and `bench` (the default: no flag given).
@@ -108,13 +101,16 @@ pub struct DetectorArgs {
     /// 0.096].
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub marker_size: Option<f64>,
-    /// Candidate backend [default: detector.backend of --config, else cc].
-    #[arg(long, value_enum)]
+    /// Candidate backend: connected components (threshold, opening, labelling) or the
+    /// gradient Hough circle transform on the grey levels [default: detector.backend of
+    /// --config, else cc].
+    #[arg(long, value_parser = by_name::<Backend>(Backend::NAMES))]
     pub backend: Option<Backend>,
-    /// Circle classifier applied to the candidates [default: detector.classifier of
-    /// --config, else none].
-    #[arg(long, value_enum)]
-    pub classifier: Option<ClassifierArg>,
+    /// Circle classifier applied to the candidates: none, or linear SVMs (one per
+    /// circle-size subclass and non-circle) then k-NN on their prediction vectors [default:
+    /// detector.classifier of --config, else none].
+    #[arg(long, value_parser = by_name::<ClassifierChoice>(ClassifierChoice::NAMES))]
+    pub classifier: Option<ClassifierChoice>,
     /// Classifier model file [default: detector.classifier_model of --config, else the
     /// model built in, config/circle-classifier.bin].
     #[arg(long, value_name = "FILE")]
@@ -123,16 +119,6 @@ pub struct DetectorArgs {
     /// search window, predictions through short misses; frame times from index.jsonl).
     #[arg(long)]
     pub track: bool,
-}
-
-impl Backend {
-    /// The detector's backend of this choice.
-    pub fn detector(self) -> follower_detector::Backend {
-        match self {
-            Backend::Cc => follower_detector::Backend::ConnectedComponents,
-            Backend::Hough => follower_detector::Backend::Hough,
-        }
-    }
 }
 
 impl DetectorArgs {
@@ -146,8 +132,8 @@ impl DetectorArgs {
             k1: self.k1,
             k2: self.k2,
             marker_size_m: self.marker_size,
-            backend: self.backend.map(Backend::detector),
-            classifier: self.classifier.map(|c| c == ClassifierArg::SvmKnn),
+            backend: self.backend,
+            classifier: self.classifier.map(|c| c == ClassifierChoice::SvmKnn),
             classifier_model: self.classifier_model.clone(),
         }
     }

@@ -1,10 +1,13 @@
-//! The `[motors]` table of `follower.toml`: raw serde structs (unknown keys rejected), a
-//! [`MotorsConfig::validate`] that lists every problem as `(key, problem)`, and
+//! The `[motors]` table of `follower.toml` as typed settings ([`MotorsConfig`]; the runtime's
+//! configuration reader fills them from the file), a [`MotorsConfig::validate`] that lists
+//! every problem as a [`ConfigIssue`] named by its full key (`motors.left.pwm_pin`), and
 //! [`MotorsConfig::build`] that turns a valid table into the guard settings, the mixer and the
 //! pin plan. `docs/wiring.md` documents every key, with one block per board (those blocks are
-//! parsed by this module's tests).
+//! parsed by the runtime's configuration tests).
 
 use std::time::Duration;
+
+pub use follower_core::ConfigIssue;
 
 use crate::plan::{
     Board, PinPlan, PlanIssue, PlanProblem, PlanRequest, PlanWarning, PwmLayout, PwmMode, SidePins,
@@ -97,8 +100,7 @@ impl PiModel {
 }
 
 /// One motor's pins (`[motors.left]`, `[motors.right]`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SideConfig {
     /// L298N ENA/ENB or TB6612FNG PWMA/PWMB (BCM number).
     pub pwm_pin: Option<u32>,
@@ -111,8 +113,7 @@ pub struct SideConfig {
 }
 
 /// The `[motors]` table. Every key has a default; see `docs/wiring.md`.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct MotorsConfig {
     /// Backend: `mock`, `l298n`, `tb6612fng`, `drv8833`.
     pub driver: DriverKind,
@@ -178,62 +179,25 @@ impl Default for MotorsConfig {
     }
 }
 
-/// What is wrong with a key.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ConfigProblem {
-    /// A value outside its range; the text says which range.
-    OutOfRange(&'static str),
-    /// A pin-plan problem.
-    Plan(PlanProblem),
-}
-
 /// The table name every key is reported under.
 pub const TABLE: &str = "motors";
 
-impl std::fmt::Display for ConfigProblem {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ConfigProblem::OutOfRange(text) => f.write_str(text),
-            // Other keys named in a plan problem get the table prefix too.
-            ConfigProblem::Plan(PlanProblem::Reused { bcm, other }) => {
-                write!(f, "BCM {bcm} is already used as {TABLE}.{other}")
-            }
-            ConfigProblem::Plan(PlanProblem::SharedChannel {
-                bcm,
-                other,
-                other_bcm,
-                channel,
-            }) => write!(
-                f,
-                "BCM {bcm} and {TABLE}.{other}: BCM {other_bcm} share PWM channel {channel}"
-            ),
-            ConfigProblem::Plan(p) => p.fmt(f),
+/// A pin-plan problem as an issue of the table, its key and the other keys it names given
+/// the table prefix.
+fn plan_issue(i: PlanIssue) -> ConfigIssue {
+    let problem = match i.problem {
+        PlanProblem::Reused { bcm, other } => {
+            format!("BCM {bcm} is already used as {TABLE}.{other}")
         }
-    }
-}
-
-/// One problem: the full key (e.g. `motors.left.pwm_pin`) and what is wrong.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ConfigIssue {
-    /// Dotted key from the file's root.
-    pub key: String,
-    /// The problem.
-    pub problem: ConfigProblem,
-}
-
-impl std::fmt::Display for ConfigIssue {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: {}", self.key, self.problem)
-    }
-}
-
-impl From<PlanIssue> for ConfigIssue {
-    fn from(i: PlanIssue) -> Self {
-        ConfigIssue {
-            key: format!("{TABLE}.{}", i.key),
-            problem: ConfigProblem::Plan(i.problem),
-        }
-    }
+        PlanProblem::SharedChannel {
+            bcm,
+            other,
+            other_bcm,
+            channel,
+        } => format!("BCM {bcm} and {TABLE}.{other}: BCM {other_bcm} share PWM channel {channel}"),
+        p => p.to_string(),
+    };
+    ConfigIssue::new(i.key.to_string(), problem).within(TABLE)
 }
 
 /// Everything a valid `[motors]` table yields.
@@ -282,12 +246,8 @@ impl MotorsConfig {
     /// "auto"`, pass the detected one), or every problem found.
     pub fn build(&self, layout: PwmLayout) -> Result<MotorSetup, Vec<ConfigIssue>> {
         let mut issues = Vec::new();
-        let mut bad = |key: &str, text: &'static str| {
-            issues.push(ConfigIssue {
-                key: format!("{TABLE}.{key}"),
-                problem: ConfigProblem::OutOfRange(text),
-            })
-        };
+        let mut bad =
+            |key: &str, text: &str| issues.push(ConfigIssue::new(key, text).within(TABLE));
         if !(1..=10_000).contains(&self.timeout_ms) {
             bad("timeout_ms", "must be 1..=10000 ms");
         }
@@ -345,7 +305,7 @@ impl MotorsConfig {
                 match PinPlan::new(&request) {
                     Ok(plan) => Some(plan),
                     Err(plan_issues) => {
-                        issues.extend(plan_issues.into_iter().map(ConfigIssue::from));
+                        issues.extend(plan_issues.into_iter().map(plan_issue));
                         None
                     }
                 }
@@ -376,24 +336,22 @@ impl MotorsConfig {
 mod tests {
     use super::*;
 
-    #[derive(serde::Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct File {
-        motors: MotorsConfig,
-    }
-
-    fn parse(text: &str) -> MotorsConfig {
-        toml::from_str::<File>(text).unwrap().motors
-    }
-
     fn texts(c: &MotorsConfig) -> Vec<String> {
         c.validate().iter().map(ToString::to_string).collect()
     }
 
+    fn pins(pwm: Option<u32>, in1: u32, in2: Option<u32>) -> SideConfig {
+        SideConfig {
+            pwm_pin: pwm,
+            in1_pin: Some(in1),
+            in2_pin: in2,
+            invert: false,
+        }
+    }
+
     #[test]
     fn defaults_are_a_valid_mock() {
-        let c = parse("[motors]\n");
-        assert_eq!(c, MotorsConfig::default());
+        let c = MotorsConfig::default();
         assert!(c.validate().is_empty());
         let setup = c.build(PwmLayout::Bcm283x).unwrap();
         assert_eq!(setup.plan, None);
@@ -402,33 +360,14 @@ mod tests {
     }
 
     #[test]
-    fn every_toml_block_in_the_wiring_doc_is_valid() {
-        let doc = include_str!("../../../docs/wiring.md");
-        let mut blocks = 0;
-        let mut rest = doc;
-        while let Some(start) = rest.find("```toml\n") {
-            let body = &rest[start + 8..];
-            let end = body.find("```").unwrap();
-            let c = parse(&body[..end]);
-            assert!(c.validate().is_empty(), "{:?}\n{}", texts(&c), &body[..end]);
-            assert!(c.driver != DriverKind::Mock);
-            blocks += 1;
-            rest = &body[end..];
-        }
-        assert!(blocks >= 3, "one block per board, found {blocks}");
-    }
-
-    #[test]
     fn shared_channel_is_reported_with_both_keys() {
-        let c = parse(
-            r#"
-            [motors]
-            driver = "l298n"
-            pwm = "hardware"
-            left = { pwm_pin = 12, in1_pin = 23, in2_pin = 24 }
-            right = { pwm_pin = 18, in1_pin = 25, in2_pin = 26 }
-            "#,
-        );
+        let c = MotorsConfig {
+            driver: DriverKind::L298n,
+            pwm: PwmMode::Hardware,
+            left: pins(Some(12), 23, Some(24)),
+            right: pins(Some(18), 25, Some(26)),
+            ..MotorsConfig::default()
+        };
         assert_eq!(
             texts(&c),
             ["motors.right.pwm_pin: BCM 18 and motors.left.pwm_pin: BCM 12 share PWM channel 0"]
@@ -448,21 +387,19 @@ mod tests {
 
     #[test]
     fn every_bad_value_is_listed() {
-        let c = parse(
-            r#"
-            [motors]
-            driver = "tb6612fng"
-            timeout_ms = 0
-            tick_ms = 500
-            max_duty = 1.5
-            min_duty = -0.1
-            slew_per_s = 0.0
-            wheel_base_m = -1.0
-            pwm_frequency_hz = 0.0
-            left = { pwm_pin = 12, in1_pin = 5, in2_pin = 5 }
-            right = { pwm_pin = 13, in1_pin = 20 }
-            "#,
-        );
+        let c = MotorsConfig {
+            driver: DriverKind::Tb6612fng,
+            timeout_ms: 0,
+            tick_ms: 500,
+            max_duty: 1.5,
+            min_duty: -0.1,
+            slew_per_s: Some(0.0),
+            wheel_base_m: -1.0,
+            pwm_frequency_hz: 0.0,
+            left: pins(Some(12), 5, Some(5)),
+            right: pins(Some(13), 20, None),
+            ..MotorsConfig::default()
+        };
         assert_eq!(
             texts(&c),
             [
@@ -482,59 +419,41 @@ mod tests {
 
     #[test]
     fn backend_and_gpiochip_keys() {
-        let c = parse("[motors]\n");
+        let c = MotorsConfig::default();
         assert_eq!(c.backend, Backend::Gpiocdev);
         assert_eq!(c.gpiochip, std::path::Path::new("/dev/gpiochip0"));
-        let c = parse("[motors]\nbackend = \"rppal\"\ngpiochip = \"/dev/gpiochip4\"\n");
-        assert_eq!(c.backend, Backend::Rppal);
-        assert_eq!(c.backend.to_string(), "rppal");
-        assert_eq!(c.gpiochip, std::path::Path::new("/dev/gpiochip4"));
-        let c = parse("[motors]\ngpiochip = \"\"\n");
+        assert_eq!(Backend::Rppal.to_string(), "rppal");
+        let c = MotorsConfig {
+            gpiochip: std::path::PathBuf::new(),
+            ..MotorsConfig::default()
+        };
         assert_eq!(
             texts(&c),
             ["motors.gpiochip: must be the path of a GPIO character device, e.g. /dev/gpiochip0"]
         );
-        for bad in [
-            "[motors]\nbackend = \"wiringpi\"\n",
-            "[motors]\ngpiochip = 0\n",
-        ] {
-            assert!(toml::from_str::<File>(bad).is_err(), "{bad}");
-        }
-    }
-
-    #[test]
-    fn unknown_keys_and_wrong_types_are_rejected() {
-        for bad in [
-            "[motors]\ndriverr = \"l298n\"\n",
-            "[motors]\ndriver = \"l293d\"\n",
-            "[motors]\nleft = { pwm = 12 }\n",
-            "[motors]\ntimeout_ms = -5\n",
-            "[motors]\nleft = { pwm_pin = \"twelve\" }\n",
-        ] {
-            assert!(toml::from_str::<File>(bad).is_err(), "{bad}");
-        }
     }
 
     #[test]
     fn build_carries_every_setting() {
-        let c = parse(
-            r#"
-            [motors]
-            driver = "drv8833"
-            stop_mode = "brake"
-            pwm_frequency_hz = 20000
-            timeout_ms = 300
-            tick_ms = 5
-            reversal_dwell_ms = 40
-            min_duty = 0.25
-            max_duty = 0.9
-            slew_per_s = 3.0
-            wheel_base_m = 0.2
-            max_wheel_speed_m_s = 0.5
-            left = { in1_pin = 12, in2_pin = 13 }
-            right = { in1_pin = 20, in2_pin = 21, invert = true }
-            "#,
-        );
+        let c = MotorsConfig {
+            driver: DriverKind::Drv8833,
+            stop_mode: StopMode::Brake,
+            pwm_frequency_hz: 20000.0,
+            timeout_ms: 300,
+            tick_ms: 5,
+            reversal_dwell_ms: 40,
+            min_duty: 0.25,
+            max_duty: 0.9,
+            slew_per_s: Some(3.0),
+            wheel_base_m: 0.2,
+            max_wheel_speed_m_s: 0.5,
+            left: pins(None, 12, Some(13)),
+            right: SideConfig {
+                invert: true,
+                ..pins(None, 20, Some(21))
+            },
+            ..MotorsConfig::default()
+        };
         let s = c.build(PwmLayout::Bcm283x).unwrap();
         assert_eq!(s.guard.timeout, Duration::from_millis(300));
         assert_eq!(s.guard.tick, Duration::from_millis(5));

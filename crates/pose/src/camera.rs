@@ -26,7 +26,7 @@
 
 use follower_detector::Intrinsics;
 
-use crate::error::ModelError;
+use crate::error::ConfigIssue;
 
 /// Pinhole intrinsics plus radial distortion coefficients `k1`, `k2` (both 0: no distortion).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,7 +64,7 @@ impl CameraModel {
     /// Checks every value, and that the distortion maps the whole `width` x `height` frame
     /// one-to-one (a radial factor whose radius stops growing inside the frame has no inverse
     /// there: a sign of a wrong or mistyped coefficient).
-    pub fn validate(&self, width: usize, height: usize) -> Result<(), ModelError> {
+    pub fn validate(&self, width: usize, height: usize) -> Result<(), ConfigIssue> {
         let k = &self.intrinsics;
         for (key, v) in [
             ("camera.fx", k.fx),
@@ -75,7 +75,7 @@ impl CameraModel {
             ("camera.k2", self.k2),
         ] {
             if !v.is_finite() {
-                return Err(ModelError::new(
+                return Err(ConfigIssue::new(
                     key,
                     format!("must be a finite number, got {v}"),
                 ));
@@ -83,7 +83,7 @@ impl CameraModel {
         }
         for (key, v) in [("camera.fx", k.fx), ("camera.fy", k.fy)] {
             if v <= 0.0 {
-                return Err(ModelError::new(key, format!("must be positive, got {v}")));
+                return Err(ConfigIssue::new(key, format!("must be positive, got {v}")));
             }
         }
         // Largest undistorted radius the frame's corners need.
@@ -101,7 +101,7 @@ impl CameraModel {
             let r = 2.0 * rd_max * i as f64 / steps as f64;
             let rd = self.radial(r * r) * r;
             if rd <= prev {
-                return Err(ModelError::new(
+                return Err(ConfigIssue::new(
                     if self.k2 != 0.0 {
                         "camera.k2"
                     } else {
@@ -120,7 +120,7 @@ impl CameraModel {
             }
             prev = rd;
         }
-        Err(ModelError::new(
+        Err(ConfigIssue::new(
             "camera.k1",
             format!(
                 "distortion k1 = {}, k2 = {} compresses the frame's corners beyond twice \

@@ -1,23 +1,5 @@
-//! Typed errors of the pose crate.
+//! The pose crate's settings problems: a camera or pose-model value out of its range is a
+//! `follower_core::ConfigIssue` named by its key in the configuration file (`camera.k1`,
+//! `pose.bearing_table`, `marker.size_m`).
 
-use thiserror::Error;
-
-/// A camera or pose-model setting out of its valid range. `key` is relative to the
-/// configuration table the setting lives in (`camera` or `pose`).
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("{key}: {problem}")]
-pub struct ModelError {
-    /// The configuration key, e.g. `camera.k1` or `pose.bearing_table`.
-    pub key: &'static str,
-    /// What is wrong with it.
-    pub problem: String,
-}
-
-impl ModelError {
-    pub(crate) fn new(key: &'static str, problem: impl Into<String>) -> Self {
-        Self {
-            key,
-            problem: problem.into(),
-        }
-    }
-}
+pub use follower_core::ConfigIssue;

@@ -30,7 +30,7 @@ pub mod planar;
 pub mod thesis;
 
 pub use camera::CameraModel;
-pub use error::ModelError;
+pub use error::ConfigIssue;
 pub use planar::Pose;
 pub use thesis::{BearingTable, ThesisModel};
 
@@ -121,9 +121,9 @@ impl PoseEstimator {
         camera: CameraModel,
         marker_size_m: f64,
         model: PoseModel,
-    ) -> Result<Self, ModelError> {
+    ) -> Result<Self, ConfigIssue> {
         if !(marker_size_m.is_finite() && marker_size_m > 0.0) {
-            return Err(ModelError::new(
+            return Err(ConfigIssue::new(
                 "marker.size_m",
                 format!("must be a positive length in metres, got {marker_size_m}"),
             ));

@@ -15,7 +15,7 @@
 
 use follower_detector::{Detection, Role};
 
-use crate::error::ModelError;
+use crate::error::ConfigIssue;
 
 /// A `dx -> bearing` table: horizontal pixel offset of the marker centre from the principal
 /// point, to degrees (positive right). At least two points, `dx` strictly increasing.
@@ -27,10 +27,10 @@ pub struct BearingTable {
 impl BearingTable {
     /// A table from `[dx_px, bearing_deg]` points, sorted by `dx`; refused unless there are at
     /// least two, every value is finite and no two share a `dx`.
-    pub fn new(mut points: Vec<[f64; 2]>) -> Result<Self, ModelError> {
+    pub fn new(mut points: Vec<[f64; 2]>) -> Result<Self, ConfigIssue> {
         const KEY: &str = "pose.bearing_table";
         if points.len() < 2 {
-            return Err(ModelError::new(
+            return Err(ConfigIssue::new(
                 KEY,
                 format!(
                     "needs at least two [dx_px, bearing_deg] points, got {}",
@@ -42,14 +42,14 @@ impl BearingTable {
             .iter()
             .find(|p| !(p[0].is_finite() && p[1].is_finite()))
         {
-            return Err(ModelError::new(
+            return Err(ConfigIssue::new(
                 KEY,
                 format!("every value must be a finite number, got {p:?}"),
             ));
         }
         points.sort_by(|a, b| a[0].total_cmp(&b[0]));
         if let Some(w) = points.windows(2).find(|w| w[0][0] == w[1][0]) {
-            return Err(ModelError::new(
+            return Err(ConfigIssue::new(
                 KEY,
                 format!("two points share dx = {} px", w[0][0]),
             ));
@@ -83,9 +83,9 @@ pub struct ThesisModel {
 
 impl ThesisModel {
     /// Checks `k`.
-    pub fn validate(&self) -> Result<(), ModelError> {
+    pub fn validate(&self) -> Result<(), ConfigIssue> {
         if !(self.k_px_m.is_finite() && self.k_px_m > 0.0) {
-            return Err(ModelError::new(
+            return Err(ConfigIssue::new(
                 "pose.k_px_m",
                 format!("must be a positive number, got {}", self.k_px_m),
             ));

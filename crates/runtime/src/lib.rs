@@ -24,7 +24,6 @@
 pub mod bridge;
 pub mod clock;
 pub mod config;
-mod config_follow;
 pub mod daemon;
 pub mod error;
 pub mod pipeline;

@@ -152,9 +152,8 @@ impl Guidance {
     pub fn new(setup: &Settings) -> Result<Self, Error> {
         let motors = setup.motor_setup(PwmLayout::Bcm283x)?;
         Ok(Self {
-            tracker: Tracker::new(setup.tracking).map_err(|e| Error::invalid(e.key, e.problem))?,
-            controller: Controller::new(setup.control)
-                .map_err(|e| Error::invalid(e.key, e.problem))?,
+            tracker: Tracker::new(setup.tracking)?,
+            controller: Controller::new(setup.control)?,
             mixer: motors.mixer,
             shaping: motors.guard.shaping,
         })

@@ -213,8 +213,7 @@ impl Settings {
 
     /// A detector with these settings.
     pub fn detector(&self) -> Result<Detector, Error> {
-        let mut d = Detector::new(self.detector)
-            .map_err(|e| Error::invalid(format!("detector.{}", e.key), e.problem))?;
+        let mut d = Detector::new(self.detector)?;
         d.set_classifier(self.classifier.clone());
         Ok(d)
     }
@@ -233,27 +232,21 @@ impl Settings {
     pub fn estimator(&self, width: usize, height: usize) -> Result<PoseEstimator, Error> {
         let [k1, k2] = self.distortion;
         let camera = CameraModel::new(self.intrinsics(width, height), k1, k2);
-        camera.validate(width, height).map_err(|e| {
-            Error::invalid(
-                format!("{} (from --k1/--k2 or the config's [camera])", e.key),
-                e.problem,
-            )
+        camera.validate(width, height).map_err(|mut e| {
+            e.key.push_str(" (from --k1/--k2 or the config's [camera])");
+            Error::from(e)
         })?;
-        PoseEstimator::new(camera, self.marker_size_m, self.pose_model.clone())
-            .map_err(|e| Error::invalid(e.key, e.problem))
+        Ok(PoseEstimator::new(
+            camera,
+            self.marker_size_m,
+            self.pose_model.clone(),
+        )?)
     }
 
     /// `[motors]` built for the Pi's PWM pin `layout`: a problem is a usage error naming its
     /// key (every motor path checks the section this way before a motor is touched).
     pub fn motor_setup(&self, layout: PwmLayout) -> Result<MotorSetup, Error> {
-        self.motors.build(layout).map_err(|issues| {
-            Error::Invalid(
-                issues
-                    .iter()
-                    .map(|i| ConfigIssue::new(i.key.clone(), i.problem.to_string()))
-                    .collect(),
-            )
-        })
+        Ok(self.motors.build(layout)?)
     }
 
     /// Warns once on stderr if frames are not the size the configured camera is for.

@@ -1,16 +1,14 @@
 //! The closed-loop simulator's error type.
 
+use follower_core::ConfigIssue;
+
 /// A problem with a scenario or the simulated robot's settings.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A value is out of range or inconsistent.
-    #[error("{key}: {problem}")]
-    Invalid {
-        /// Dotted path of the offending value, e.g. `marker.legs[2].speed_m_s`.
-        key: String,
-        /// What is wrong with it.
-        problem: String,
-    },
+    /// A value is out of range or inconsistent; the issue's key is the dotted path of the
+    /// offending value, e.g. `marker.legs[2].speed_m_s`.
+    #[error(transparent)]
+    Invalid(#[from] ConfigIssue),
     /// The scenario file is not valid TOML or does not have the scenario's shape.
     #[error("scenario file: {source}")]
     Parse {
@@ -31,9 +29,6 @@ pub enum SimError {
 impl SimError {
     /// An [`SimError::Invalid`] about `key`.
     pub fn new(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        SimError::Invalid {
-            key: key.into(),
-            problem: problem.into(),
-        }
+        SimError::Invalid(ConfigIssue::new(key, problem))
     }
 }

@@ -594,7 +594,7 @@ mod tests {
             ),
         ] {
             match scenario(text) {
-                Err(SimError::Invalid { key: k, .. }) => assert_eq!(k, key),
+                Err(SimError::Invalid(issue)) => assert_eq!(issue.key, key),
                 other => panic!("{key}: {other:?}"),
             }
         }
