@@ -1,6 +1,6 @@
 //! The configuration file: TOML read section by section into a typed [`Config`].
 //!
-//! Every section is read the same way, by one small reader ([`reader`]'s `Section`): each
+//! Every section is read the same way, by one small reader (`reader::Section`): each
 //! key is asked for by name and converted to its type, its range checked by this module or
 //! by the crate the setting belongs to, and every problem (an unknown section or key, a value
 //! of the wrong type, a value out of range, a table that is not a table) is collected as a
@@ -8,9 +8,10 @@
 //! `motors.left.pwm_pin`), so that `follower check-config` lists every one of them. A syntax
 //! error is one issue naming the file, its line and column.
 //!
-//! One module per section: [`camera`] (`[camera]`, `[marker]`), [`detector`], [`pose`],
-//! [`capture`], [`follow`] (`[tracking]`, `[control]`) and [`motors`]. Every key is
-//! optional: a missing key takes its default (documented in `config/follower.toml`).
+//! One private module per section: `camera` (`[camera]`, `[marker]`), `detector`, `pose`,
+//! `capture`, `follow` (`[tracking]`, `[control]`) and `motors`; their types are re-exported
+//! here. Every key is optional: a missing key takes its default (documented in
+//! `config/follower.toml`).
 
 use std::path::Path;
 
@@ -20,11 +21,11 @@ use follower_detector::DetectorConfig;
 use follower_motor::config::MotorsConfig;
 use follower_pose::PoseModel;
 
-pub mod camera;
-pub mod capture;
-pub mod detector;
-pub mod follow;
-pub mod motors;
+mod camera;
+mod capture;
+mod detector;
+mod follow;
+mod motors;
 mod pose;
 mod reader;
 
