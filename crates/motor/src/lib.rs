@@ -21,6 +21,9 @@
 //! - [`safety`]: [`MotorGuard`], the handle the daemon uses: a thread that owns the driver,
 //!   shapes commands, and stops the motors on a stale command (dead-man), on drop, on panic,
 //!   on an emergency stop (signals), and on a driver fault;
+//! - [`guard_core`]: the guard's decisions (dead-man, ramp steps, halt) as a synchronous
+//!   state machine driven by a time argument, shared by the guard's thread and fake-time
+//!   callers;
 //! - [`config`]: the `[motors]` table of `follower.toml` (see `docs/wiring.md`).
 //!
 //! ```
@@ -46,6 +49,7 @@ pub mod driver;
 pub mod error;
 #[cfg(feature = "gpiocdev")]
 pub mod gpiocdev_backend;
+pub mod guard_core;
 pub mod hbridge;
 pub mod mock;
 pub mod plan;

@@ -20,9 +20,14 @@
 //! [`MotorError::Halted`]. A dead-man stop does not latch.
 //!
 //! Safety stops are immediate (they bypass the ramp); every commanded value goes through the
-//! [`Shaper`] (ramp, reversal through zero, deadband, maximum duty, duplicate skipping) on
+//! [`crate::shaping::Shaper`] (ramp, reversal through zero, deadband, maximum duty, duplicate skipping) on
 //! the thread, which steps every `tick` while a ramp is in progress. The motor is stopped
 //! when the guard starts, so a log always begins and ends with a stop.
+//!
+//! The decisions (dead-man, ramp steps, halt) are [`GuardCore`]'s, a synchronous state
+//! machine driven by a time argument; this thread gives it its real monotonic time and does
+//! the waiting, so the dead-man holds even when the caller hangs, while tests and the
+//! daemon's simulated-time driver run the same core in fake time.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -31,7 +36,8 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard, Once, OnceLock, Weak};
 use std::thread::{JoinHandle, ThreadId};
 use std::time::{Duration, Instant};
 
-use crate::shaping::{Shaper, ShapingConfig};
+use crate::guard_core::{GuardAction, GuardCore};
+use crate::shaping::ShapingConfig;
 use crate::{DifferentialCommand, MotorDriver, MotorError};
 
 /// The longest the guard thread sleeps without looking at the emergency-stop flag.
@@ -407,6 +413,9 @@ impl<D: MotorDriver> Worker<'_, D> {
     }
 }
 
+/// The guard thread: waits for commands (at most until the core's next update, and never
+/// longer than [`POLL`], to notice a halt), feeds them to the [`GuardCore`] with the time
+/// since the thread started, and writes what it decides.
 fn run<D: MotorDriver>(driver: D, rx: &Receiver<Msg>, shared: &Shared, config: GuardConfig) {
     let origin = Instant::now();
     let mut w = Worker {
@@ -414,23 +423,14 @@ fn run<D: MotorDriver>(driver: D, rx: &Receiver<Msg>, shared: &Shared, config: G
         shared,
         stopped: false,
     };
-    let mut shaper = Shaper::new(config.shaping);
-    shaper.force_stop(Duration::ZERO);
+    let mut core = GuardCore::new(config, Duration::ZERO);
     w.write(DifferentialCommand::STOP);
-
-    let mut target = DifferentialCommand::STOP;
-    let mut last_command = Instant::now();
-    let mut stale = true;
-    let mut settled = true;
-    let mut halt_handled = false;
     loop {
-        let running = shared.halted().is_none();
+        let now = origin.elapsed();
         let mut wait = POLL;
-        if running && !stale {
-            wait =
-                wait.min((last_command + config.timeout).saturating_duration_since(Instant::now()));
-            if !settled {
-                wait = wait.min(config.tick);
+        if shared.halted().is_none() {
+            if let Some(at) = core.next_update(now) {
+                wait = wait.min(at.saturating_sub(now));
             }
         }
         let mut msg = rx.recv_timeout(wait);
@@ -444,21 +444,16 @@ fn run<D: MotorDriver>(driver: D, rx: &Receiver<Msg>, shared: &Shared, config: G
             };
         }
         if let Some(c) = fresh {
-            target = c;
-            last_command = Instant::now();
-            stale = false;
-            settled = false;
+            core.command(c, origin.elapsed());
         }
         match msg {
             Ok(Msg::Shutdown) | Err(RecvTimeoutError::Disconnected) => break,
             _ => {}
         }
-        let now = Instant::now();
+        let now = origin.elapsed();
 
         if shared.halted().is_some() {
-            if !halt_handled {
-                halt_handled = true;
-                shaper.force_stop(now - origin);
+            if core.halt(now) == GuardAction::Stop {
                 if !w.stopped {
                     w.write(DifferentialCommand::STOP);
                 }
@@ -466,25 +461,18 @@ fn run<D: MotorDriver>(driver: D, rx: &Receiver<Msg>, shared: &Shared, config: G
             }
             continue;
         }
-        if !stale && now >= last_command + config.timeout {
-            stale = true;
-            lock(&shared.status).stale = true;
-            shaper.force_stop(now - origin);
-            if !w.stopped {
-                w.write(DifferentialCommand::STOP);
-            }
-            continue;
-        }
-        if !stale {
-            lock(&shared.status).stale = false;
-            if !settled {
-                let out = shaper.step(target, now - origin);
-                settled = out.settled;
-                if let Some(cmd) = out.write {
-                    w.write(cmd);
+        match core.update(now) {
+            GuardAction::Stop => {
+                if !w.stopped {
+                    w.write(DifferentialCommand::STOP);
                 }
             }
+            GuardAction::Write(cmd) => {
+                w.write(cmd);
+            }
+            GuardAction::Idle => {}
         }
+        lock(&shared.status).stale = core.is_stale();
     }
     if !w.stopped {
         w.write(DifferentialCommand::STOP);
