@@ -4,6 +4,8 @@
 //! frame-to-command latency, the control period) is a [`Clock::now`], a duration since the
 //! clock's origin. [`SystemClock`] is the monotonic clock of the machine; [`FakeClock`] is
 //! moved by hand, so that tests run the daemon's logic in simulated time with no real waits.
+//! Both are also time sources of the motor mock's log (`follower_motor::mock::Clock`), so a
+//! test's motor log is stamped in the same simulated time.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -80,6 +82,20 @@ impl FakeClock {
 impl Clock for FakeClock {
     fn now(&self) -> Duration {
         Duration::from_micros(self.now_us.load(Ordering::SeqCst))
+    }
+}
+
+/// The motor mock's timestamps in the daemon's time: a [`follower_motor::mock::MockDriver`]
+/// made `with_clock(fake.clone())` logs each command at the simulated time it was applied.
+impl follower_motor::mock::Clock for FakeClock {
+    fn now(&self) -> Duration {
+        Clock::now(self)
+    }
+}
+
+impl follower_motor::mock::Clock for SystemClock {
+    fn now(&self) -> Duration {
+        Clock::now(self)
     }
 }
 

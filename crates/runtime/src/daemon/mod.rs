@@ -2,49 +2,59 @@
 //! and motor driver are opened from the settings.
 //!
 //! ```text
-//! capture thread ──newest frame──▶ detector thread ──observe──▶ guidance (tracker) ◀─┐
-//!  (LatestFrame: latest wins,       (perception in the                               │
-//!   reconnects with backoff)         tracker's window)          control task, fixed rate
-//!                                                               (tokio interval): track,
-//!                                                               control law, mixing ─────▶ MotorGuard
-//!                                                                                           (shaping,
-//!                                                                                            dead-man)
+//! capture thread ──newest frame──▶ detector thread ──observe──▶ control loop ◀──────────┐
+//!  (LatestFrame: latest wins,       (perception in the         (ControlLoop: tracker,  │
+//!   reconnects with backoff)         tracker's window)          control law, mixing,    │
+//!                                                               stale-camera stop,      │
+//!                                                               statistics)  ───────────┴──▶ MotorGuard
+//!                                                               tokio task: every period     (shaping,
+//!                                                               and at once on a detection   dead-man)
 //! ```
 //!
-//! - `--dry-run`: the recorded frames of `--frames` (default: the bundled `samples/follow`)
-//!   replayed at their recorded pace, and the recording mock as the motor driver; the motor
-//!   log goes to `--motor-log` or stdout. The run exits 0 when the recording ends (unless
-//!   `--loop`).
-//! - Without it: the camera of `--source` (default `v4l:/dev/video0`) and the driver of
-//!   `[motors]`.
+//! One part per job:
 //!
-//! The motors stop on every way out: the end of the recording, SIGINT/SIGTERM (within one
-//! control period), a lost target (the control law), a stale command (the guard's dead-man),
-//! a panic (the guard's hook) and a driver error. Under systemd (`NOTIFY_SOCKET`), READY is
-//! sent after the first frame and WATCHDOG pings only while frames arrive and the control
-//! loop runs. Each cycle's observation, state and command are traced at debug level
-//! (`-v`); a summary with the frame-to-command latency goes to stderr at the end.
+//! * [`open`]: the frame source and the motor driver from the settings and [`RunOptions`]
+//!   (`--dry-run`: the recorded frames of `--frames`, default the bundled `samples/follow`,
+//!   at their recorded pace, and the recording mock; else the camera of `--source` and the
+//!   driver of `[motors]`);
+//! * [`control`]: the per-cycle logic as a synchronous state machine fed with the clock's
+//!   time (observations in, the command out, the stale-camera stop, latency and counters);
+//! * [`notify`]: systemd's READY / WATCHDOG / STOPPING;
+//! * this module: [`Daemon`], the threads, the tokio runtime of the control loop, the stop
+//!   flag and the shutdown; [`run`] adds the signals and the summary line;
+//! * [`stepped`]: the same parts on the caller's thread in simulated time, for tests.
+//!
+//! Time comes from the [`Clock`] seam everywhere the daemon reasons about it (a frame's
+//! age, the stale-camera stop, the latency, the watchdog): [`SystemClock`] in production.
+//! The motors stop on every way out: the end of the recording, the stop flag (SIGINT /
+//! SIGTERM, within one control period), a lost target (the control law), a stale command
+//! (the guard's dead-man), a panic (the guard's hook) and a driver error. Each cycle's
+//! observation, state and command are traced at debug level (`-v`); a summary with the
+//! frame-to-command latency goes to stderr at the end.
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+pub mod control;
+pub mod notify;
+pub mod open;
+pub mod stepped;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex, MutexGuard};
 use std::thread;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use follower_capture::latest::{CaptureThread, LatestFrame, Take};
-use follower_capture::pace::Pacing;
-use follower_capture::reconnect::{Backoff, ReconnectEvent, Reconnecting};
-use follower_capture::spec::{self, CaptureSettings, SourceSpec};
 use follower_capture::{CaptureError, Frame, FrameSource};
 use follower_detector::GrayView;
-use follower_motor::config::DriverKind;
-use follower_motor::mock::MockDriver;
-use follower_motor::{MotorDriver, MotorGuard};
+use follower_motor::{GuardConfig, MotorDriver, MotorGuard};
 use serde::Serialize;
 
-use crate::pipeline::{Guidance, Perception};
+use crate::clock::{Clock, SystemClock};
+use crate::pipeline::{Guidance, Look, Perception};
 use crate::settings::Settings;
 use crate::Error;
+use control::{ControlLoop, Counts, Latencies};
+use notify::Notifier;
 
 /// How `follower run` was asked to run (the command line's options, as plain values).
 #[derive(Clone, Debug, PartialEq)]
@@ -76,192 +86,299 @@ impl Default for RunOptions {
     }
 }
 
-/// Where the bundled dry-run recording is looked for, in order: `$FOLLOWER_SAMPLES`, the
-/// installed copy beside the binary (`../share/follower/samples/follow`), then the source
-/// tree this binary was built from.
-fn bundled_recording() -> Option<PathBuf> {
-    let mut candidates = Vec::new();
-    if let Some(p) = std::env::var_os("FOLLOWER_SAMPLES") {
-        candidates.push(PathBuf::from(p));
-    }
-    if let Ok(exe) = std::env::current_exe() {
-        if let Some(dir) = exe.parent() {
-            candidates.push(dir.join("../share/follower/samples/follow"));
+/// What a run did, printed as one JSON line on stderr at the end (the field names are a
+/// contract: the integration and VM suites read them).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Frames the detector took.
+    pub frames: u64,
+    /// Frames with the marker found.
+    pub detections: u64,
+    /// Frames the capture side dropped (overwritten before the detector took them).
+    pub dropped_frames: u64,
+    /// Commands sent to the motor guard.
+    pub commands: u64,
+    /// Frame taken by the detector to the first motor command after it, microseconds:
+    /// median of the most recent [`control::LATENCY_WINDOW`] samples.
+    pub latency_median_us: Option<f64>,
+    /// The same, 99th percentile (nearest rank).
+    pub latency_p99_us: Option<f64>,
+    /// The same, 99.9th percentile (nearest rank).
+    pub latency_p999_us: Option<f64>,
+    /// The largest latency of the whole run.
+    pub latency_max_us: Option<f64>,
+    /// Why the run ended: `end of recording`, `signal` (the stop flag), `motor error`,
+    /// `camera error` or `detector`.
+    pub ended_by: &'static str,
+}
+
+impl Summary {
+    fn new(
+        counts: Counts,
+        latencies: &Latencies,
+        dropped_frames: u64,
+        ended_by: &'static str,
+    ) -> Self {
+        let l = latencies.summary();
+        Self {
+            frames: counts.frames,
+            detections: counts.detections,
+            dropped_frames,
+            commands: counts.commands,
+            latency_median_us: l.map(|l| l.median_us.round()),
+            latency_p99_us: l.map(|l| l.p99_us.round()),
+            latency_p999_us: l.map(|l| l.p999_us.round()),
+            latency_max_us: l.map(|l| l.max_us.round()),
+            ended_by,
         }
     }
-    candidates.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../samples/follow"));
-    candidates.into_iter().find(|p| p.is_dir())
+}
+
+/// How a run ended: its summary, the result of the loop, the detector and the motors, and
+/// how the capture side ended (kept apart: a recording's read error does not fail a
+/// dry run, and a live camera stopped by the stop flag is a clean end).
+#[derive(Debug)]
+pub struct Finished {
+    /// What the run did.
+    pub summary: Summary,
+    /// The first failure of the control loop, the detector or the motors.
+    pub result: Result<(), Error>,
+    /// How the capture side ended.
+    pub capture: Result<(), CaptureError>,
+}
+
+/// What a daemon runs with: the seams to the world outside.
+pub struct Seams {
+    /// The camera (or a recording, or a test's frames).
+    pub source: Box<dyn FrameSource + Send>,
+    /// The motors (a board, or the recording mock).
+    pub driver: Box<dyn MotorDriver + Send>,
+    /// Where the daemon's time comes from.
+    pub clock: Arc<dyn Clock>,
+    /// Set from anywhere (the signal handlers) to stop the run within a control period.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// The daemon: the settings' perception, guidance and motor guard, checked, ready to run
+/// with its [`Seams`] (threads and a tokio control loop: [`Daemon::run`]; or on the
+/// caller's thread in simulated time: [`Daemon::stepper`]).
+pub struct Daemon {
+    perception: Perception,
+    guidance: Guidance,
+    guard: GuardConfig,
+    period: Duration,
+    frame_timeout: Duration,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// The frame source of this run.
-fn open_source(
-    args: &RunOptions,
-    setup: &Settings,
-    stop: &Arc<AtomicBool>,
-) -> Result<Box<dyn FrameSource + Send>, Error> {
-    let c = &setup.capture;
-    let mut settings = CaptureSettings {
-        width: c.width,
-        height: c.height,
-        fps: c.fps,
-        picam_stride: c.picam_stride,
-        ..CaptureSettings::default()
-    };
-    if args.dry_run {
-        let dir = match &args.frames {
-            Some(d) => d.clone(),
-            None => bundled_recording().ok_or_else(|| {
-                Error::invalid(
-                    "--frames",
-                    "no bundled recording found (set FOLLOWER_SAMPLES or pass --frames DIR)",
-                )
-            })?,
-        };
-        settings.looping = args.looping;
-        settings.pacing = Some(Pacing::Recorded);
-        return spec::open_recording(&dir, &settings)
-            .map_err(|e| Error::invalid(format!("--frames {}", dir.display()), e.to_string()));
+impl Daemon {
+    /// The daemon of `settings`; everything that can be refused is refused here, before a
+    /// source or a motor is opened.
+    pub fn new(settings: &Settings) -> Result<Self, Error> {
+        let perception = Perception::new(settings)?;
+        let guidance = Guidance::new(settings)?;
+        let guard = settings
+            .motor_setup(follower_motor::plan::PwmLayout::Bcm283x)?
+            .guard;
+        Ok(Self {
+            perception,
+            guidance,
+            guard,
+            period: Duration::from_secs_f64(1.0 / settings.control_rate_hz),
+            // No frame for this long (the camera is gone) stops the motors whatever the
+            // control law says: a search turn without a camera cannot find anything.
+            frame_timeout: Duration::from_secs_f64(settings.tracking.lost_timeout_s),
+        })
     }
-    let spec: SourceSpec = args
-        .source
-        .parse()
-        .map_err(|e: CaptureError| Error::invalid("--source", e.to_string()))?;
-    if let SourceSpec::Frames(_) = spec {
-        settings.looping = args.looping;
-        settings.pacing = Some(Pacing::Recorded);
-        return spec::open(&spec, &settings).map_err(Error::Source);
-    }
-    let backoff = Backoff {
-        initial: Duration::from_millis(c.retry_initial_ms),
-        max: Duration::from_millis(c.retry_max_ms),
-        ..Backoff::default()
-    };
-    let live = Reconnecting::new(move || spec::open(&spec, &settings), backoff)
-        .with_stop(Arc::clone(stop))
-        .with_observer(log_camera_event)
-        .open_now()
-        .map_err(|e| match e {
-            CaptureError::InvalidSetting { .. } | CaptureError::BadSpec { .. } => Error::Source(e),
-            other => Error::Capture(other),
-        })?;
-    Ok(Box::new(live))
-}
 
-/// Logs what the reconnecting camera source went through.
-fn log_camera_event(event: &ReconnectEvent<'_>) {
-    match event {
-        ReconnectEvent::Lost { error } => tracing::warn!("camera lost: {error}"),
-        ReconnectEvent::AttemptFailed {
-            attempt,
-            error,
-            retry_in,
-        } => tracing::warn!(
-            "camera: reconnection attempt {attempt} failed: {error}; retrying in {} ms",
-            retry_in.as_millis()
-        ),
-        ReconnectEvent::Reconnected { attempts } => {
-            tracing::info!("camera reconnected after {attempts} attempts")
-        }
-        ReconnectEvent::FrameDropped { error } => tracing::debug!("camera frame dropped: {error}"),
+    /// The control period (`1 / control.rate_hz`).
+    pub fn period(&self) -> Duration {
+        self.period
     }
-}
 
-/// The motor driver of this run: the recording mock in dry-run (or when `[motors] driver`
-/// is `mock`), else the board of `[motors]` through its `backend` (gpiocdev or rppal).
-fn open_driver(args: &RunOptions, setup: &Settings) -> Result<Box<dyn MotorDriver + Send>, Error> {
-    if args.dry_run || setup.motors.driver == DriverKind::Mock {
-        let mock = MockDriver::new();
-        let mock = match &args.motor_log {
-            Some(path) => mock.write_to_file(path).map_err(|e| {
-                Error::invalid(format!("--motor-log {}", path.display()), e.to_string())
-            })?,
-            None => mock.write_to(std::io::stdout()),
-        };
-        return Ok(Box::new(mock));
+    /// The stale-camera timeout (`tracking.lost_timeout_s`).
+    pub fn frame_timeout(&self) -> Duration {
+        self.frame_timeout
     }
-    open_board(setup)
-}
 
-fn open_board(setup: &Settings) -> Result<Box<dyn MotorDriver + Send>, Error> {
-    use follower_motor::config::Backend;
-    let m = &setup.motors;
-    let layout = match (m.pi_model.layout(), m.backend) {
-        (Some(l), _) => l,
-        (None, Backend::Rppal) => follower_motor::rppal_backend::detect_layout()?,
-        (None, Backend::Gpiocdev) => follower_motor::gpiocdev_backend::detect_layout(),
-    };
-    let built = setup.motor_setup(layout)?;
-    for (key, w) in built.warnings() {
-        tracing::warn!("motors: {key}: {w}");
+    /// The motor guard's settings (dead-man timeout, tick, shaping).
+    pub fn guard_config(&self) -> GuardConfig {
+        self.guard
     }
-    let plan = built
-        .plan
-        .ok_or_else(|| Error::invalid("motors", "no pin plan for this driver"))?;
-    match m.backend {
-        Backend::Rppal => {
-            let board = follower_motor::rppal_backend::open(&plan)?;
-            for w in &board.warnings {
-                tracing::warn!("motors: {w}");
-            }
-            Ok(Box::new(board.driver))
-        }
-        Backend::Gpiocdev => {
-            use follower_motor::gpiocdev_backend::{self, GpiocdevOptions};
-            let options = GpiocdevOptions::new(m.gpiochip.clone(), layout, m.pwm);
-            let board = gpiocdev_backend::open(&plan, &options)?;
-            for w in &board.warnings {
-                tracing::warn!("motors: {w}");
-            }
-            tracing::info!(
-                "motors: {} on {} (gpiocdev)",
-                plan.board(),
-                options.chip.display()
+
+    /// Runs until the source ends, the stop flag is set, or something fails: the capture
+    /// and detector threads, the motor guard's thread, and the control loop (a tokio
+    /// current-thread runtime on this thread: every control period, and at once after a
+    /// detection). Fails only when it cannot start; how it ended is in [`Finished`].
+    pub fn run(self, seams: Seams) -> Result<Finished, Error> {
+        let Seams {
+            source,
+            driver,
+            clock,
+            stop,
+        } = seams;
+        let guard = MotorGuard::spawn(driver, self.guard)?;
+        // The stop flag ends the loop at its next cycle, which stops the motors at once.
+        let estop = guard.emergency_stop();
+        let capture = CaptureThread::spawn(source);
+        let slot = Arc::clone(capture.slot());
+        let shared = Arc::new(Shared {
+            control: Mutex::new(ControlLoop::new(
+                self.guidance,
+                self.frame_timeout,
+                clock.now(),
+            )),
+            observed: tokio::sync::Notify::new(),
+        });
+        let (ready_tx, ready_rx) = mpsc::channel();
+        let detector = {
+            let (slot, shared, clock, stop) = (
+                Arc::clone(&slot),
+                Arc::clone(&shared),
+                Arc::clone(&clock),
+                Arc::clone(&stop),
             );
-            Ok(Box::new(board.driver))
+            let perception = self.perception;
+            thread::Builder::new()
+                .name("detector".into())
+                .spawn(move || {
+                    detector_thread(&slot, perception, &shared, &*clock, &stop, &ready_tx)
+                })
+                .map_err(|source| Error::Io {
+                    what: "starting the detector thread",
+                    source,
+                })?
+        };
+
+        let mut notifier = Notifier::from_env(clock.now());
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .map_err(|source| Error::Io {
+                what: "starting the control loop's runtime",
+                source,
+            })?;
+        let mut ended_by = "";
+        let result: Result<(), Error> = rt.block_on(async {
+            let mut ticks = tokio::time::interval(self.period);
+            ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+            loop {
+                // Every period, and at once when an observation comes in.
+                tokio::select! {
+                    _ = ticks.tick() => {}
+                    _ = shared.observed.notified() => {}
+                }
+                if stop.load(Ordering::Relaxed) {
+                    estop.trigger();
+                    ended_by = "signal";
+                    return Ok(());
+                }
+                if !notifier.is_ready() && ready_rx.try_recv().is_ok() {
+                    notifier.ready();
+                }
+                let t = clock.now();
+                let decision = lock(&shared.control).cycle(t);
+                if let Err(e) = guard.send(decision.command) {
+                    ended_by = "motor error";
+                    return Err(Error::Motor(e));
+                }
+                lock(&shared.control).sent(clock.now());
+                decision.trace(t);
+                notifier.cycle(t, decision.since_frame);
+                if detector.is_finished() {
+                    ended_by = if slot.is_closed() {
+                        "end of recording"
+                    } else {
+                        "detector"
+                    };
+                    return Ok(());
+                }
+            }
+        });
+        notifier.stopping();
+        stop.store(true, Ordering::Relaxed);
+        // Stop the motors first, then collect the threads.
+        let motors = guard.shutdown().map_err(Error::Motor);
+        let detector_result = match detector.join() {
+            Ok(r) => r,
+            Err(_) => Err(Error::Panicked("detector")),
+        };
+        let dropped = slot.dropped();
+        let capture_result = capture.stop();
+        if ended_by == "end of recording" && capture_failed(&capture_result) {
+            ended_by = "camera error";
         }
+        let control = lock(&shared.control);
+        let summary = Summary::new(control.counts(), control.latencies(), dropped, ended_by);
+        Ok(Finished {
+            summary,
+            result: result.and(detector_result).and(motors),
+            capture: capture_result,
+        })
+    }
+
+    /// The same daemon on the caller's thread in the time of `seams.clock`, for tests: see
+    /// [`stepped::Stepper`].
+    pub fn stepper(self, seams: Seams) -> stepped::Stepper {
+        stepped::Stepper::new(self, seams)
     }
 }
 
-/// What the run did, printed as one JSON line on stderr at the end.
-#[derive(Debug, Default, Serialize)]
-struct Summary {
-    frames: u64,
-    detections: u64,
-    dropped_frames: u64,
-    commands: u64,
-    /// Frame taken by the detector to the first motor command after it, microseconds.
-    latency_median_us: Option<f64>,
-    latency_p99_us: Option<f64>,
-    ended_by: &'static str,
+/// True when the capture side ended with an error other than being asked to stop.
+fn capture_failed(capture: &Result<(), CaptureError>) -> bool {
+    matches!(capture, Err(e) if !matches!(e, CaptureError::Stopped))
 }
 
 /// State shared by the detector thread and the control task.
 struct Shared {
-    guidance: Mutex<Guidance>,
-    /// Instants (µs since start) at which observations were taken in, not yet commanded.
-    pending_since_us: AtomicU64,
-    frames: AtomicU64,
-    detections: AtomicU64,
-    last_frame_us: AtomicU64,
+    control: Mutex<ControlLoop>,
     /// Wakes the control task as soon as an observation is in, so that a command follows a
     /// frame without waiting for the next tick.
     observed: tokio::sync::Notify,
 }
 
-const NONE_PENDING: u64 = u64::MAX;
+/// Perception on `frame` in `region` (`None` for a frame whose buffer does not match its
+/// size), traced at debug level.
+fn look_at(
+    perception: &mut Perception,
+    frame: &Frame,
+    region: Option<follower_control::Region>,
+    t: Duration,
+) -> Result<Option<Look>, Error> {
+    let Ok(view) = GrayView::new(&frame.data, frame.width, frame.height) else {
+        return Ok(None);
+    };
+    let look = perception.look(&view, region)?;
+    match &look.seen {
+        Some(seen) => tracing::debug!(
+            t_ms = t.as_secs_f64() * 1e3,
+            distance_m = seen.estimate.distance_m,
+            bearing_deg = seen.estimate.bearing_deg,
+            method = seen.estimate.method.name(),
+            windowed = look.windowed,
+            latency_us = look.latency_us,
+            "observation"
+        ),
+        None => tracing::debug!(
+            t_ms = t.as_secs_f64() * 1e3,
+            latency_us = look.latency_us,
+            "no marker"
+        ),
+    }
+    Ok(Some(look))
+}
 
 /// The detector thread: newest frame, perception in the tracker's window, observation.
 fn detector_thread(
-    slot: Arc<LatestFrame>,
+    slot: &LatestFrame,
     mut perception: Perception,
-    shared: Arc<Shared>,
-    start: Instant,
-    stop: Arc<AtomicBool>,
-    ready: mpsc::Sender<()>,
+    shared: &Shared,
+    clock: &dyn Clock,
+    stop: &AtomicBool,
+    ready: &mpsc::Sender<()>,
 ) -> Result<(), Error> {
     let mut frame = Frame::default();
     let mut first = true;
@@ -271,91 +388,33 @@ fn detector_thread(
             Take::Timeout => continue,
             Take::Closed => break,
         }
-        let t = start.elapsed();
-        let t_us = t.as_micros() as u64;
-        shared.frames.fetch_add(1, Ordering::Relaxed);
-        shared.last_frame_us.store(t_us, Ordering::Relaxed);
+        let t = clock.now();
+        let region = {
+            let mut control = lock(&shared.control);
+            control.frame_taken(t);
+            control.region(t, frame.width, frame.height)
+        };
         if first {
             first = false;
             let _ = ready.send(());
         }
-        let Ok(view) = GrayView::new(&frame.data, frame.width, frame.height) else {
+        let Some(look) = look_at(&mut perception, &frame, region, t)? else {
             continue;
         };
-        let region = lock(&shared.guidance)
-            .tracker_mut()
-            .region(t, frame.width, frame.height);
-        let look = perception.look(&view, region)?;
-        if let Some(seen) = &look.seen {
-            shared.detections.fetch_add(1, Ordering::Relaxed);
-            lock(&shared.guidance).observe(seen, t);
-            let _ = shared.pending_since_us.compare_exchange(
-                NONE_PENDING,
-                t_us,
-                Ordering::Relaxed,
-                Ordering::Relaxed,
-            );
+        if lock(&shared.control).perceived(t, look.seen.as_ref()) {
             shared.observed.notify_one();
-            tracing::debug!(
-                t_ms = t.as_secs_f64() * 1e3,
-                distance_m = seen.estimate.distance_m,
-                bearing_deg = seen.estimate.bearing_deg,
-                method = seen.estimate.method.name(),
-                windowed = look.windowed,
-                latency_us = look.latency_us,
-                "observation"
-            );
-        } else {
-            tracing::debug!(
-                t_ms = t.as_secs_f64() * 1e3,
-                latency_us = look.latency_us,
-                "no marker"
-            );
         }
     }
     Ok(())
 }
 
-/// systemd's notification socket, when running under it.
-struct Notifier {
-    enabled: bool,
-    watchdog: Option<Duration>,
-}
-
-impl Notifier {
-    fn from_env() -> Self {
-        let enabled = std::env::var_os("NOTIFY_SOCKET").is_some();
-        let watchdog = if enabled {
-            sd_notify::watchdog_enabled()
-        } else {
-            None
-        };
-        Self { enabled, watchdog }
-    }
-
-    fn send(&self, state: &[sd_notify::NotifyState<'_>]) {
-        if self.enabled {
-            if let Err(e) = sd_notify::notify(state) {
-                tracing::warn!("systemd notify: {e}");
-            }
-        }
-    }
-}
-
-/// Runs `follower run`.
+/// Runs `follower run`: the settings of `--config`, SIGINT/SIGTERM on the stop flag, the
+/// source and driver of [`open`], [`Daemon::run`] on the system clock, and the summary line
+/// on stderr.
 pub fn run(args: &RunOptions) -> Result<(), Error> {
     let setup = Settings::from_config(args.config.as_deref())?;
-    let control_hz = setup.control_rate_hz;
-    // No frame for this long (the camera is gone) stops the motors whatever the control law
-    // says: a search turn without a camera cannot find anything.
-    let frame_timeout = Duration::from_secs_f64(setup.tracking.lost_timeout_s);
     // Everything that can be refused is checked before a motor is touched.
-    let perception = Perception::new(&setup)?;
-    let guidance = Guidance::new(&setup)?;
-    let guard_config = setup
-        .motor_setup(follower_motor::plan::PwmLayout::Bcm283x)?
-        .guard;
-
+    let daemon = Daemon::new(&setup)?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|source| Error::Io {
@@ -363,146 +422,22 @@ pub fn run(args: &RunOptions) -> Result<(), Error> {
             source,
         })?;
     }
-    let source = open_source(args, &setup, &stop)?;
-    let driver = open_driver(args, &setup)?;
-    let guard = MotorGuard::spawn(driver, guard_config)?;
-    // A signal that arrives while the loop is busy still stops the motors at once.
-    let estop = guard.emergency_stop();
-    let signal_stop = Arc::clone(&stop);
-
-    let capture = CaptureThread::spawn(source);
-    let slot = Arc::clone(capture.slot());
-    let start = Instant::now();
-    let shared = Arc::new(Shared {
-        guidance: Mutex::new(guidance),
-        pending_since_us: AtomicU64::new(NONE_PENDING),
-        frames: AtomicU64::new(0),
-        detections: AtomicU64::new(0),
-        last_frame_us: AtomicU64::new(0),
-        observed: tokio::sync::Notify::new(),
-    });
-    let (ready_tx, ready_rx) = mpsc::channel();
-    let detector = {
-        let (slot, shared, stop) = (Arc::clone(&slot), Arc::clone(&shared), Arc::clone(&stop));
-        thread::Builder::new()
-            .name("detector".into())
-            .spawn(move || detector_thread(slot, perception, shared, start, stop, ready_tx))
-            .map_err(|source| Error::Io {
-                what: "starting the detector thread",
-                source,
-            })?
-    };
-
-    let notifier = Notifier::from_env();
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_time()
-        .build()
-        .map_err(|source| Error::Io {
-            what: "starting the control loop's runtime",
-            source,
-        })?;
-    let mut summary = Summary::default();
-    let mut latencies: Vec<f64> = Vec::with_capacity(1 << 16);
-    let result: Result<(), Error> = rt.block_on(async {
-        let period = Duration::from_secs_f64(1.0 / control_hz);
-        let mut ticks = tokio::time::interval(period);
-        ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        let mut ready_sent = false;
-        let mut last_ping = Instant::now();
-        loop {
-            // Every period, and at once when an observation comes in.
-            tokio::select! {
-                _ = ticks.tick() => {}
-                _ = shared.observed.notified() => {}
-            }
-            if signal_stop.load(Ordering::Relaxed) {
-                estop.trigger();
-                summary.ended_by = "signal";
-                return Ok(());
-            }
-            if !ready_sent && ready_rx.try_recv().is_ok() {
-                notifier.send(&[sd_notify::NotifyState::Ready]);
-                ready_sent = true;
-            }
-            let t = start.elapsed();
-            let cycle = lock(&shared.guidance).cycle(t);
-            let since_frame = t.saturating_sub(Duration::from_micros(
-                shared.last_frame_us.load(Ordering::Relaxed),
-            ));
-            let command = if since_frame > frame_timeout {
-                follower_motor::DifferentialCommand::STOP
-            } else {
-                cycle.command
-            };
-            if let Err(e) = guard.send(command) {
-                summary.ended_by = "motor error";
-                return Err(Error::Motor(e));
-            }
-            summary.commands += 1;
-            let pending = shared
-                .pending_since_us
-                .swap(NONE_PENDING, Ordering::Relaxed);
-            if pending != NONE_PENDING && latencies.len() < latencies.capacity() {
-                latencies.push(start.elapsed().as_micros() as f64 - pending as f64);
-            }
-            tracing::debug!(
-                t_ms = t.as_secs_f64() * 1e3,
-                tracked = cycle.track.is_some(),
-                distance_m = cycle.track.map(|e| e.distance_m),
-                bearing_deg = cycle.track.map(|e| e.bearing_deg),
-                coasting = cycle.track.map(|e| e.coasting),
-                mode = cycle.control.mode.name(),
-                linear_m_s = cycle.control.linear_m_s,
-                angular_rad_s = cycle.control.angular_rad_s,
-                camera_stale = since_frame > frame_timeout,
-                left = command.left(),
-                right = command.right(),
-                "cycle"
-            );
-            if let Some(wd) = notifier.watchdog {
-                if ready_sent && since_frame < wd && last_ping.elapsed() >= wd / 2 {
-                    notifier.send(&[sd_notify::NotifyState::Watchdog]);
-                    last_ping = Instant::now();
-                }
-            }
-            if detector.is_finished() {
-                summary.ended_by = if slot.is_closed() {
-                    "end of recording"
-                } else {
-                    "detector"
-                };
-                return Ok(());
-            }
-        }
-    });
-    notifier.send(&[sd_notify::NotifyState::Stopping]);
-    stop.store(true, Ordering::Relaxed);
-    // Stop the motors first, then collect the threads.
-    let motors = guard.shutdown();
-    let detector_result = match detector.join() {
-        Ok(r) => r,
-        Err(_) => Err(Error::Panicked("detector")),
-    };
-    summary.dropped_frames = slot.dropped();
-    let capture_result = capture.stop();
-    summary.frames = shared.frames.load(Ordering::Relaxed);
-    summary.detections = shared.detections.load(Ordering::Relaxed);
-    latencies.sort_by(f64::total_cmp);
-    if !latencies.is_empty() {
-        let at = |q: f64| latencies[((latencies.len() as f64 - 1.0) * q).round() as usize];
-        summary.latency_median_us = Some(at(0.5).round());
-        summary.latency_p99_us = Some(at(0.99).round());
-    }
-    if let Ok(text) = serde_json::to_string(&summary) {
+    let source = open::source(args, &setup, &stop)?;
+    let driver = open::driver(args, &setup)?;
+    let finished = daemon.run(Seams {
+        source,
+        driver,
+        clock: Arc::new(SystemClock::new()),
+        stop,
+    })?;
+    if let Ok(text) = serde_json::to_string(&finished.summary) {
         eprintln!("{text}");
     }
-    result?;
-    detector_result?;
-    motors?;
+    finished.result?;
     // A camera source stopped by the signal (the reconnecting source shares the stop flag) is
-    // a clean end, not a capture failure.
-    if !args.dry_run && !matches!(capture_result, Err(CaptureError::Stopped)) {
-        capture_result?;
+    // a clean end, not a capture failure; a recording's read error does not fail a dry run.
+    if !args.dry_run && capture_failed(&finished.capture) {
+        finished.capture?;
     }
     Ok(())
 }

@@ -1,0 +1,354 @@
+//! The control loop's per-cycle logic as a plain synchronous state machine fed with the
+//! clock's time: it takes in what the detector made of each frame, decides each cycle's
+//! command, and keeps the statistics of the run.
+//!
+//! - The command is the control law's (through [`Guidance`]), except that with no frame
+//!   for `frame_timeout` (the camera is gone) it is [`DifferentialCommand::STOP`] whatever
+//!   the control law says: a search turn without a camera cannot find anything.
+//! - Frame-to-command latency: from the time the detector took the first frame with a
+//!   detection since the last command to the time the next command reached the guard.
+//! - Statistics: frames, detections, commands, and the latency summary ([`Latencies`]).
+//!
+//! The production loop (a tokio task, `super::Daemon::run`) and the simulated-time driver
+//! ([`super::stepped::Stepper`]) both drive this; neither reads a clock here.
+
+use std::time::Duration;
+
+use follower_control::Region;
+use follower_core::stats;
+use follower_motor::DifferentialCommand;
+
+use crate::pipeline::{Cycle, Guidance, Seen};
+
+/// How many of the most recent latency samples the quantiles are taken over: 65,536 (about
+/// 36 minutes of commands at 30 Hz, 512 KiB).
+pub const LATENCY_WINDOW: usize = 1 << 16;
+
+/// The frame-to-command latencies of a run in bounded memory: a ring of the
+/// [`LATENCY_WINDOW`] most recent samples, from which the quantiles are taken, plus the count
+/// and the maximum over the whole run.
+///
+/// A ring rather than a histogram: the quantiles come from exact samples through
+/// [`follower_core::stats::summarize`], like every other timing report, and describe the
+/// recent behaviour of a long run; the worst case of the whole run is kept apart, so a
+/// stall early in a long run still shows in `latency_max_us`.
+#[derive(Clone, Debug, Default)]
+pub struct Latencies {
+    recent: Vec<f64>,
+    next: usize,
+    count: u64,
+    max: Option<f64>,
+}
+
+/// The summary of [`Latencies`], microseconds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LatencySummary {
+    /// Median of the recent window.
+    pub median_us: f64,
+    /// 99th percentile (nearest rank) of the recent window.
+    pub p99_us: f64,
+    /// 99.9th percentile (nearest rank) of the recent window.
+    pub p999_us: f64,
+    /// The largest latency of the whole run.
+    pub max_us: f64,
+    /// Samples in the whole run.
+    pub count: u64,
+}
+
+impl Latencies {
+    /// No samples; the window is allocated as it fills (at most [`LATENCY_WINDOW`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Records one latency, microseconds.
+    pub fn record(&mut self, us: f64) {
+        if self.recent.len() < LATENCY_WINDOW {
+            self.recent.push(us);
+        } else {
+            self.recent[self.next] = us;
+        }
+        self.next = (self.next + 1) % LATENCY_WINDOW;
+        self.count += 1;
+        self.max = Some(self.max.map_or(us, |m| m.max(us)));
+    }
+
+    /// Samples recorded over the whole run.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The summary; `None` before the first sample.
+    pub fn summary(&self) -> Option<LatencySummary> {
+        let mut window = self.recent.clone();
+        let s = stats::summarize(&mut window)?;
+        Some(LatencySummary {
+            median_us: s.median,
+            p99_us: s.p99,
+            p999_us: s.p999,
+            max_us: self.max.unwrap_or(s.max),
+            count: self.count,
+        })
+    }
+}
+
+/// The counters of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Frames the detector took.
+    pub frames: u64,
+    /// Frames in which the marker was found.
+    pub detections: u64,
+    /// Commands that reached the motor guard.
+    pub commands: u64,
+}
+
+/// One cycle's decision.
+#[derive(Clone, Copy, Debug)]
+pub struct Decision {
+    /// What guidance made of the cycle (tracker, control law, mixed command).
+    pub cycle: Cycle,
+    /// The command to send: the cycle's, or a stop when the camera is stale.
+    pub command: DifferentialCommand,
+    /// Time since the last frame (or since the loop started, before the first).
+    pub since_frame: Duration,
+    /// True when no frame came for longer than the frame timeout.
+    pub camera_stale: bool,
+}
+
+impl Decision {
+    /// Traces the cycle at `t` at debug level (`-v`).
+    pub fn trace(&self, t: Duration) {
+        let track = self.cycle.track;
+        tracing::debug!(
+            t_ms = t.as_secs_f64() * 1e3,
+            tracked = track.is_some(),
+            distance_m = track.map(|e| e.distance_m),
+            bearing_deg = track.map(|e| e.bearing_deg),
+            coasting = track.map(|e| e.coasting),
+            mode = self.cycle.control.mode.name(),
+            linear_m_s = self.cycle.control.linear_m_s,
+            angular_rad_s = self.cycle.control.angular_rad_s,
+            camera_stale = self.camera_stale,
+            left = self.command.left(),
+            right = self.command.right(),
+            "cycle"
+        );
+    }
+}
+
+/// The control loop's state; see the module docs.
+pub struct ControlLoop {
+    guidance: Guidance,
+    frame_timeout: Duration,
+    last_frame: Duration,
+    pending_since: Option<Duration>,
+    counts: Counts,
+    latencies: Latencies,
+}
+
+impl ControlLoop {
+    /// A loop starting at `start` (which counts as the time of the last frame until the
+    /// first comes), with the stale-camera stop after `frame_timeout` without a frame.
+    pub fn new(guidance: Guidance, frame_timeout: Duration, start: Duration) -> Self {
+        Self {
+            guidance,
+            frame_timeout,
+            last_frame: start,
+            pending_since: None,
+            counts: Counts::default(),
+            latencies: Latencies::new(),
+        }
+    }
+
+    /// The stale-camera timeout.
+    pub fn frame_timeout(&self) -> Duration {
+        self.frame_timeout
+    }
+
+    /// The tracker's search window for a `width` x `height` frame taken at `t`.
+    pub fn region(&mut self, t: Duration, width: usize, height: usize) -> Option<Region> {
+        self.guidance.tracker_mut().region(t, width, height)
+    }
+
+    /// The detector took a frame at `t`: the camera is alive.
+    pub fn frame_taken(&mut self, t: Duration) {
+        self.counts.frames += 1;
+        self.last_frame = self.last_frame.max(t);
+    }
+
+    /// What perception saw in the frame taken at `t`: a detection goes to the tracker and
+    /// starts the latency clock (unless an earlier detection is still waiting for its
+    /// command). Returns true for a detection (the loop then cycles at once).
+    pub fn perceived(&mut self, t: Duration, seen: Option<&Seen>) -> bool {
+        let Some(seen) = seen else {
+            return false;
+        };
+        self.counts.detections += 1;
+        self.guidance.observe(seen, t);
+        self.pending_since.get_or_insert(t);
+        true
+    }
+
+    /// Time since the last frame at `t`.
+    pub fn since_frame(&self, t: Duration) -> Duration {
+        t.saturating_sub(self.last_frame)
+    }
+
+    /// The cycle at `t`: guidance's command, or a stop once the camera is stale.
+    pub fn cycle(&mut self, t: Duration) -> Decision {
+        let cycle = self.guidance.cycle(t);
+        let since_frame = self.since_frame(t);
+        let camera_stale = since_frame > self.frame_timeout;
+        let command = if camera_stale {
+            DifferentialCommand::STOP
+        } else {
+            cycle.command
+        };
+        Decision {
+            cycle,
+            command,
+            since_frame,
+            camera_stale,
+        }
+    }
+
+    /// The cycle's command reached the guard at `t`: counted, and the latency of the
+    /// detection waiting for it recorded.
+    pub fn sent(&mut self, t: Duration) {
+        self.counts.commands += 1;
+        if let Some(since) = self.pending_since.take() {
+            self.latencies
+                .record(t.saturating_sub(since).as_secs_f64() * 1e6);
+        }
+    }
+
+    /// The counters so far.
+    pub fn counts(&self) -> Counts {
+        self.counts
+    }
+
+    /// The latencies so far.
+    pub fn latencies(&self) -> &Latencies {
+        &self.latencies
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::Perception;
+    use crate::settings::Settings;
+    use follower_control::Mode;
+    use follower_scene::{MarkerPose, Scene};
+    use std::sync::OnceLock;
+
+    fn ms(v: u64) -> Duration {
+        Duration::from_millis(v)
+    }
+
+    fn control(frame_timeout: Duration) -> ControlLoop {
+        let settings = Settings::from_config(None).unwrap();
+        ControlLoop::new(Guidance::new(&settings).unwrap(), frame_timeout, ms(0))
+    }
+
+    /// What perception sees of the 96 mm marker 2 m ahead (beyond the 1 m follow distance).
+    fn ahead() -> Seen {
+        static SEEN: OnceLock<Seen> = OnceLock::new();
+        *SEEN.get_or_init(|| {
+            let frame = Scene::default()
+                .with_marker(MarkerPose::at(2.0, 0.0, 0.0), 0.096)
+                .render();
+            let settings = Settings::from_config(None).unwrap();
+            let mut perception = Perception::new(&settings).unwrap();
+            let look = perception.look(&frame.image.view(), None).unwrap();
+            look.seen.expect("the marker 2 m ahead is found")
+        })
+    }
+
+    #[test]
+    fn a_detection_drives_and_a_stale_camera_stops_after_the_timeout() {
+        let mut c = control(ms(400));
+        c.frame_taken(ms(0));
+        assert!(c.perceived(ms(0), Some(&ahead())));
+        let d = c.cycle(ms(0));
+        assert_eq!(d.cycle.control.mode, Mode::Follow);
+        assert!(!d.camera_stale && d.command.left() > 0.0);
+        // Frames keep coming with the marker: still driving 400 ms after the last one...
+        for t in (100..=300).step_by(100) {
+            c.frame_taken(ms(t));
+            c.perceived(ms(t), Some(&ahead()));
+        }
+        let d = c.cycle(ms(700));
+        assert_eq!(d.since_frame, ms(400));
+        assert!(!d.camera_stale, "exactly the timeout is not stale yet");
+        // ...and stopped just after, even though the tracker may still predict.
+        let d = c.cycle(ms(701));
+        assert!(d.camera_stale);
+        assert_eq!(d.command, DifferentialCommand::STOP);
+        // A frame brings the camera back.
+        c.frame_taken(ms(720));
+        assert!(!c.cycle(ms(720)).camera_stale);
+    }
+
+    #[test]
+    fn before_the_first_frame_the_start_counts_as_the_last_frame() {
+        let mut c = control(ms(400));
+        assert!(!c.cycle(ms(400)).camera_stale);
+        assert!(c.cycle(ms(401)).camera_stale);
+        assert!(!c.perceived(ms(401), None));
+        assert_eq!(c.counts(), Counts::default());
+    }
+
+    #[test]
+    fn latency_runs_from_the_first_waiting_detection_to_the_next_command() {
+        let mut c = control(ms(400));
+        c.sent(ms(5)); // no detection waiting: no sample
+        assert_eq!(c.latencies().count(), 0);
+        c.frame_taken(ms(10));
+        c.perceived(ms(10), Some(&ahead()));
+        c.frame_taken(ms(20));
+        c.perceived(ms(20), Some(&ahead()));
+        c.frame_taken(ms(25));
+        c.perceived(ms(25), None);
+        c.sent(ms(33)); // 23 ms after the first waiting detection
+        c.sent(ms(40)); // none waiting
+        c.frame_taken(ms(50));
+        c.perceived(ms(50), Some(&ahead()));
+        c.sent(ms(51));
+        assert_eq!(
+            c.counts(),
+            Counts {
+                frames: 4,
+                detections: 3,
+                commands: 4
+            }
+        );
+        let s = c.latencies().summary().unwrap();
+        assert_eq!(s.count, 2);
+        assert_eq!(
+            (s.median_us, s.p99_us, s.max_us),
+            (12_000.0, 23_000.0, 23_000.0)
+        );
+    }
+
+    #[test]
+    fn the_latency_window_is_bounded_and_the_maximum_covers_the_whole_run() {
+        let mut l = Latencies::new();
+        assert!(l.summary().is_none());
+        l.record(1e6); // an early stall
+        for i in 0..(2 * LATENCY_WINDOW) {
+            l.record((i % 100) as f64);
+        }
+        assert_eq!(l.recent.len(), LATENCY_WINDOW);
+        let s = l.summary().unwrap();
+        assert_eq!(s.count, 2 * LATENCY_WINDOW as u64 + 1);
+        assert_eq!(
+            s.max_us, 1e6,
+            "the stall is out of the window but not of the maximum"
+        );
+        // The window holds 0..100 repeated (65,536 = 655 * 100 + 36 samples).
+        assert!(s.p99_us <= 99.0 && s.p999_us <= 99.0);
+        assert!((s.median_us - 49.0).abs() <= 1.0, "{s:?}");
+    }
+}
