@@ -367,3 +367,21 @@ impl Stepper {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_times_are_rounded_up_to_the_fake_clocks_microseconds() {
+        assert_eq!(
+            ceil_us(Duration::from_nanos(33_333_333)),
+            Duration::from_micros(33_334)
+        );
+        assert_eq!(
+            ceil_us(Duration::from_micros(40_000)),
+            Duration::from_micros(40_000)
+        );
+        assert_eq!(ceil_us(Duration::ZERO), Duration::ZERO);
+    }
+}
