@@ -136,3 +136,30 @@ fn a_closed_pipe_ends_compare_quietly() {
     );
     assert!(first.starts_with(b"| configuration"));
 }
+
+/// The bundled follow sample (rendered, with frames where the marker is hidden) is a
+/// truth-annotated directory that compare scores.
+#[test]
+fn compare_scores_the_follow_sample() {
+    let sample = crate::repo_root().join("samples/follow");
+    let o = run([
+        "compare".as_ref(),
+        "--eval".as_ref(),
+        sample.as_os_str(),
+        "--repeat".as_ref(),
+        "1".as_ref(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    let truth = crate::cli_render::read_truth(&sample);
+    let absent = truth.iter().filter(|t| !t.present).count();
+    assert!(absent > 0, "the sample has frames without the marker");
+    let r = row(&table, "cc");
+    let [tp, tn, _fp, fn_]: [usize; 4] =
+        std::array::from_fn(|i| r[1 + i].parse().unwrap_or_else(|e| panic!("{r:?}: {e}")));
+    // By the scoring rules, each frame with the marker is a TP or a FN (a found marker off
+    // its true centre counts as a FP and a FN), and each frame without it a TN or a FP.
+    assert_eq!(tp + fn_, truth.len() - absent, "{r:?}");
+    assert!(tn <= absent, "{r:?}");
+    assert!(tp > 0 && tn > 0, "{r:?}");
+}

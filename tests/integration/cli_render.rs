@@ -1,6 +1,20 @@
-//! `follower render`: synthetic frames plus ground truth, readable by `detect`.
+//! `follower render`: synthetic frames plus ground truth, readable by `detect`, and the
+//! bundled follow sample reproduced exactly.
+
+use std::path::Path;
+
+use follower_scene::truth_line::TruthLine;
 
 use crate::{json_lines, run, stderr};
+
+/// The lines of `dir/truth.jsonl`.
+pub fn read_truth(dir: &Path) -> Vec<TruthLine> {
+    std::fs::read_to_string(dir.join("truth.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad truth line {l}: {e}")))
+        .collect()
+}
 
 #[test]
 fn render_writes_frames_and_truth_that_detect_reads() {
@@ -16,25 +30,15 @@ fn render_writes_frames_and_truth_that_detect_reads() {
         "5".as_ref(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let truth: Vec<serde_json::Value> = std::fs::read_to_string(out.join("truth.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let truth = read_truth(&out);
     assert_eq!(truth.len(), 3);
     for (i, t) in truth.iter().enumerate() {
-        assert_eq!(t["frame"], format!("{i:04}.png"));
-        assert_eq!(t["present"], true);
-        for key in [
-            "center_px",
-            "distance_m",
-            "bearing_deg",
-            "tilt_deg",
-            "marker_size_m",
-        ] {
-            assert!(t[key].is_number() || t[key].is_array(), "{key} in {t}");
-        }
-        assert_eq!(t["circles"].as_array().unwrap().len(), 4);
+        assert_eq!(t.frame, format!("{i:04}.png"));
+        assert!(t.present);
+        assert!(t.center_px.is_some(), "{t:?}");
+        assert!(t.distance_m.is_some() && t.bearing_deg.is_some() && t.tilt_deg.is_some());
+        assert_eq!(t.marker_size_m, Some(0.096));
+        assert_eq!(t.circles.len(), 4);
         assert!(out.join(format!("{i:04}.png")).is_file());
     }
 
@@ -75,4 +79,42 @@ fn render_refuses_a_zero_count() {
         "0".as_ref(),
     ]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// `follower render --path follow` reproduces the bundled `samples/follow`: the decoded
+/// pixels of every frame, truth.jsonl and index.jsonl. The sample is the dry-run recording
+/// and `follower compare`'s example; regenerate it with `follower render --path follow --out
+/// samples/follow` only when the renderer changes on purpose (tests/golden/README.md).
+#[test]
+fn render_reproduces_the_follow_sample() {
+    let sample = crate::repo_root().join("samples/follow");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("follow");
+    let o = run([
+        "render".as_ref(),
+        "--path".as_ref(),
+        "follow".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for file in ["truth.jsonl", "index.jsonl"] {
+        assert_eq!(
+            std::fs::read_to_string(out.join(file)).unwrap(),
+            std::fs::read_to_string(sample.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    let truth = read_truth(&sample);
+    assert_eq!(truth.len(), 70);
+    for t in &truth {
+        let ours = image::open(out.join(&t.frame)).unwrap().to_luma8();
+        let bundled = image::open(sample.join(&t.frame)).unwrap().to_luma8();
+        assert_eq!(ours.dimensions(), bundled.dimensions(), "{}", t.frame);
+        assert!(
+            ours.as_raw() == bundled.as_raw(),
+            "{}: pixels differ",
+            t.frame
+        );
+    }
 }

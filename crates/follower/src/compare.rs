@@ -22,8 +22,9 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use follower_capture::files::load_gray;
+use follower_core::stats::summarize;
 use follower_detector::{Backend, Detector, DetectorConfig, GrayView, Role};
-use serde::Deserialize;
+use follower_scene::truth_line::{CircleTruthLine, TruthLine};
 
 use crate::error::CliError;
 use follower_runtime::settings::load_classifier;
@@ -43,22 +44,9 @@ pub struct CompareArgs {
     pub repeat: u32,
 }
 
-#[derive(Deserialize)]
-struct TruthCircle {
-    id: Option<String>,
-    center_px: Option<[f64; 2]>,
-    diameter_px: Option<f64>,
-    #[serde(default = "yes")]
-    visible: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
 /// Whether a candidate centred on `c` lies on the truth circle `t`: centre within
 /// `max(1.5 px, 0.15 x its diameter)`.
-fn on_circle(c: [f64; 2], t: &TruthCircle) -> bool {
+fn on_circle(c: [f64; 2], t: &CircleTruthLine) -> bool {
     match (t.visible, t.center_px, t.diameter_px) {
         (true, Some(tc), Some(d)) => on_circle_at(c, tc, d),
         _ => false,
@@ -69,15 +57,6 @@ fn on_circle(c: [f64; 2], t: &TruthCircle) -> bool {
 /// within `max(1.5 px, 0.15 d)` (also how `follower train` labels its candidates).
 pub fn on_circle_at(c: [f64; 2], tc: [f64; 2], d: f64) -> bool {
     (tc[0] - c[0]).hypot(tc[1] - c[1]) <= (0.15 * d).max(1.5)
-}
-
-#[derive(Deserialize)]
-struct Truth {
-    frame: String,
-    present: bool,
-    center_px: Option<[f64; 2]>,
-    #[serde(default)]
-    circles: Vec<TruthCircle>,
 }
 
 /// One configuration's score.
@@ -117,7 +96,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
     {
-        let t: Truth = serde_json::from_str(line)
+        let t: TruthLine = serde_json::from_str(line)
             .map_err(|e| CliError::usage(format!("truth.jsonl line {}: {e}", n + 1)))?;
         truth.push(t);
     }
@@ -187,11 +166,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
                     s.all_verdicts[usize::from(on)][usize::from(kept)] += 1;
                 }
             }
-            let tl = t
-                .circles
-                .iter()
-                .find(|c| c.id.as_deref() == Some("TL"))
-                .and_then(|c| c.diameter_px);
+            let tl = t.circle("TL").and_then(|c| c.diameter_px);
             match (t.present, d) {
                 (false, None) => s.tn += 1,
                 (false, Some(_)) => s.fp += 1,
@@ -234,7 +209,7 @@ pub fn run(args: &CompareArgs) -> Result<(), CliError> {
             judged(format!("{:.1}", s.judged as f64 / frames_n)),
             judged(s.rejected_true.to_string()),
             judged(s.rejected_false.to_string()),
-            crate::bench::summarize(&mut s.times_us).map_or(f64::NAN, |(median, ..)| median)
+            summarize(&mut s.times_us).map_or(f64::NAN, |s| s.median)
         ))?;
         if !with_classifier {
             filters.push((name, s.all_verdicts));

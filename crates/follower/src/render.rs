@@ -1,8 +1,8 @@
-//! `follower render`: a short synthetic sequence from the scene renderer (`follower-sim`):
+//! `follower render`: a short synthetic sequence from the scene renderer (`follower-scene`):
 //! the marker moving in a static cluttered room, PNG frames plus a `truth.jsonl` with the
-//! exact ground truth of each frame (same field names as the evaluation set's truth) and an
-//! `index.jsonl` of timestamps (the format `follower record` writes, so `follower run
-//! --dry-run` replays it at its pace).
+//! exact ground truth of each frame (one [`TruthLine`] per frame: the evaluation set's field
+//! names; an absent marker has `"center_px": null`) and an `index.jsonl` of timestamps (the
+//! format `follower record` writes, so `follower run --dry-run` replays it at its pace).
 //!
 //! Two paths. `--path walk` (default) is described next. `--path follow` is the dry-run
 //! sample (`samples/follow`, 10 frames per second, 7 s): the marker ahead at 1.6 m comes to
@@ -20,41 +20,18 @@ use std::fs;
 use std::path::Path;
 
 use anyhow::Context;
+use follower_scene::truth_line::TruthLine;
 use follower_scene::{Background, Camera, Effects, MarkerPose, PlacedTarget, Rendered, Scene};
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::ImageEncoder;
-use serde::Serialize;
 
 use crate::cli::{RenderArgs, RenderPath};
 use crate::error::CliError;
-use crate::output::round;
 
 /// Side of the rendered marker, metres.
 pub const MARKER_SIZE_M: f64 = 0.096;
 /// Frames per second of the sequence (exposure blur is one third of a frame interval).
 pub const FPS: f64 = 15.0;
-
-/// One line of `truth.jsonl`.
-#[derive(Debug, Serialize)]
-struct TruthLine {
-    frame: String,
-    t_s: Option<f64>,
-    present: bool,
-    center_px: [Option<f64>; 2],
-    distance_m: Option<f64>,
-    bearing_deg: Option<f64>,
-    tilt_deg: Option<f64>,
-    marker_size_m: f64,
-    circles: Vec<CircleTruthLine>,
-}
-
-#[derive(Debug, Serialize)]
-struct CircleTruthLine {
-    id: &'static str,
-    center_px: [Option<f64>; 2],
-    diameter_px: Option<f64>,
-    visible: bool,
-}
 
 /// Period of the walk, seconds: in half a period the marker crosses from one side of the view
 /// to the other (the default 40 frames at 15 fps are about half a period).
@@ -144,41 +121,9 @@ pub fn path_scene(path: RenderPath, background: &Background, i: usize, seed: u64
 }
 
 fn truth_line(name: String, t: f64, frame: &Rendered) -> TruthLine {
-    let t_s = round(t, 4);
     match frame.marker() {
-        Some(m) => TruthLine {
-            frame: name,
-            t_s,
-            present: true,
-            center_px: [round(m.center_px[0], 3), round(m.center_px[1], 3)],
-            distance_m: round(m.distance_m, 5),
-            bearing_deg: round(m.bearing_deg, 4),
-            tilt_deg: round(m.tilt_deg, 3),
-            marker_size_m: m.width_m,
-            circles: m
-                .circles
-                .iter()
-                .filter_map(|c| {
-                    Some(CircleTruthLine {
-                        id: c.role?.name(),
-                        center_px: [round(c.center_px[0], 3), round(c.center_px[1], 3)],
-                        diameter_px: round(c.diameter_px, 3),
-                        visible: c.visible,
-                    })
-                })
-                .collect(),
-        },
-        None => TruthLine {
-            frame: name,
-            t_s,
-            present: false,
-            center_px: [None, None],
-            distance_m: None,
-            bearing_deg: None,
-            tilt_deg: None,
-            marker_size_m: MARKER_SIZE_M,
-            circles: Vec::new(),
-        },
+        Some(m) => TruthLine::of_marker(name, Some(t), m),
+        None => TruthLine::absent(name, Some(t), MARKER_SIZE_M),
     }
 }
 

@@ -53,6 +53,7 @@ pub mod pose;
 pub mod render;
 pub mod target;
 pub mod truth;
+pub mod truth_line;
 
 pub use background::{Background, RoundKind, RoundShape};
 pub use camera::Camera;
