@@ -1,4 +1,6 @@
-//! `follower bench`: frames preloaded, detector timed alone, one JSON object.
+//! `follower bench`: frames preloaded, detector timed alone (`"mode": "full"`) or the
+//! daemon's tracked path over the frames as one sequence (`--track`, `"mode": "tracked"`),
+//! one JSON object.
 
 use std::fs;
 
@@ -33,6 +35,8 @@ fn bench_prints_one_object_with_the_contract_keys() {
     ] {
         assert!(b.get(key).is_some(), "{key} missing from {b}");
     }
+    assert_eq!(b["mode"], "full");
+    assert!(b.get("windowed").is_none(), "{b}");
     assert_eq!(b["frames"], 3, "the corrupt frame is skipped");
     assert_eq!(b["iterations"], 2);
     assert_eq!(b["detected"], 0);
@@ -77,4 +81,86 @@ fn bench_takes_the_hough_backend() {
     let o = run(["bench", "--backend", "hough", "x.png"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!stderr(&o).contains("not available"), "{}", stderr(&o));
+}
+
+#[test]
+fn tracked_bench_runs_the_follow_sample_as_the_daemon_does() {
+    let sample = crate::repo_root().join("samples/follow");
+    let truth = crate::cli_render::read_truth(&sample);
+    let o = run([
+        "bench".as_ref(),
+        "--track".as_ref(),
+        "--iterations".as_ref(),
+        "1".as_ref(),
+        sample.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = json_lines(&o);
+    assert_eq!(lines.len(), 1, "one JSON object on stdout");
+    let b = &lines[0];
+    assert_eq!(b["mode"], "tracked");
+    assert_eq!(b["frames"], truth.len());
+    assert_eq!(b["samples"], truth.len());
+    let (searches, windowed, detected) = (
+        b["window_searches"].as_u64().unwrap(),
+        b["windowed"].as_u64().unwrap(),
+        b["detected"].as_u64().unwrap(),
+    );
+    // The marker is in view for most of the sample: the tracker narrows the search to a
+    // window on most frames, and finds it there on some; a window search that misses falls
+    // back to the whole frame, so windowed finds are at most the window searches and the
+    // detections.
+    let present = truth.iter().filter(|t| t.present).count() as u64;
+    assert!(searches > 0 && windowed > 0, "{b}");
+    assert!(windowed <= searches && windowed <= detected, "{b}");
+    assert!(detected <= present, "{b}");
+    // The frame times come from the sample's index.jsonl.
+    assert!(
+        stderr(&o).contains("70 of 70 frame times from index.jsonl"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn tracked_bench_without_an_index_uses_the_given_frame_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    for i in 0..2 {
+        write_blank_png(&dir.path().join(format!("{i}.png")), 64, 48);
+    }
+    let o = run([
+        "bench".as_ref(),
+        "--track".as_ref(),
+        "--fps".as_ref(),
+        "15".as_ref(),
+        "--iterations".as_ref(),
+        "1".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let b = &json_lines(&o)[0];
+    assert_eq!(b["mode"], "tracked");
+    assert_eq!(
+        (b["frames"].as_u64(), b["windowed"].as_u64()),
+        (Some(2), Some(0))
+    );
+    assert!(stderr(&o).contains("0 of 2 frame times from index.jsonl, the others at 15 fps"));
+    // --fps belongs to --track, and must be a positive rate.
+    let p = dir.path().join("0.png");
+    let o = run([
+        "bench".as_ref(),
+        "--fps".as_ref(),
+        "15".as_ref(),
+        p.as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run([
+        "bench".as_ref(),
+        "--track".as_ref(),
+        "--fps".as_ref(),
+        "0".as_ref(),
+        p.as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(o.stdout.is_empty());
 }

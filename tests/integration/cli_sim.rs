@@ -149,3 +149,24 @@ fn bad_scenarios_are_usage_errors() {
     assert!(stderr(&o).contains("fps"), "{}", stderr(&o));
     assert!(stdout(&o).is_empty());
 }
+
+/// `follower sim --scenario turns` (built-in defaults, no --config) prints exactly
+/// tests/golden/sim_turns.json.
+///
+/// The golden file is a regression snapshot, the specification of "the closed loop behaves
+/// as before": it is not derived from geometry. When the behaviour changes on purpose,
+/// regenerate it deliberately (tests/golden/README.md):
+/// `cargo run --release -p follower -- sim --scenario turns > tests/golden/sim_turns.json`,
+/// and commit it with the change.
+#[test]
+fn turns_output_equals_the_golden_file() {
+    let golden = std::fs::read_to_string(crate::repo_root().join("tests/golden/sim_turns.json"))
+        .expect("tests/golden/sim_turns.json");
+    let o = run(["sim", "--scenario", "turns"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        golden,
+        "the sim output differs from the golden snapshot (see tests/golden/README.md)"
+    );
+}

@@ -1,16 +1,29 @@
-//! `follower bench`: decode every frame into memory first (as the thesis did), then time the
-//! detector alone, single-threaded, and print one JSON object.
+//! `follower bench`: decode every frame into memory first (as the thesis did), then time,
+//! single-threaded, and print one JSON object.
+//!
+//! Two modes. `"full"` (the default) times the detector alone on each whole frame. `"tracked"`
+//! (`--track`) takes the inputs as one sequence and times each frame's work as the daemon's
+//! detector thread does it (`follower_runtime::pipeline`): the tracker's search window around
+//! its prediction (the full frame while the track is young or lost, and every
+//! `tracking.full_frame_every` frames), the detector there (and on the whole frame when the
+//! window misses), the pose, and the tracker's update. Frame times come from the folders'
+//! `index.jsonl` where they have one, else from `--fps` (30 by default). Every timed pass
+//! replays the sequence from its start with a fresh tracker.
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use follower_capture::files::load_gray;
 use follower_capture::Frame;
+use follower_core::stats::summarize;
 use follower_detector::{Detector, GrayView};
+use follower_runtime::pipeline::{Guidance, Perception};
+use follower_runtime::Settings;
 use serde::Serialize;
 
 use crate::cli::BenchArgs;
 use crate::error::CliError;
-use crate::inputs::{expand, Input};
+use crate::inputs::{expand, FrameTimes, Input};
 use crate::output::{round, JsonLines};
 
 /// Default timed duration: passes are added until this much wall time has gone by.
@@ -21,92 +34,161 @@ pub const MIN_PASSES: u64 = 3;
 pub const MAX_PASSES: u64 = 10_000;
 /// Most timed detector calls (frames x passes) run by default, to bound memory.
 pub const MAX_SAMPLES: u64 = 5_000_000;
+/// Frames per second of tracked frames without a recorded timestamp, unless `--fps` says.
+pub const DEFAULT_FPS: f64 = 30.0;
 
 /// The JSON object `bench` prints.
 #[derive(Debug, Serialize)]
 pub struct BenchReport {
+    /// What was timed: `"full"` (the detector on whole frames) or `"tracked"` (the daemon's
+    /// per-frame work over the inputs as one sequence).
+    pub mode: &'static str,
     /// Frames decoded and timed.
     pub frames: usize,
     /// Timed passes over all frames.
     pub iterations: u64,
-    /// Timed detector calls (frames x iterations).
+    /// Timed frames (frames x iterations).
     pub samples: usize,
-    /// Median time of one detector call, microseconds.
+    /// Median time of one frame, microseconds.
     pub median_us: Option<f64>,
     /// 99th percentile (nearest rank), microseconds.
     pub p99_us: Option<f64>,
     /// Mean, microseconds.
     pub mean_us: Option<f64>,
-    /// Fastest call, microseconds.
+    /// Fastest frame, microseconds.
     pub min_us: Option<f64>,
-    /// Slowest call, microseconds.
+    /// Slowest frame, microseconds.
     pub max_us: Option<f64>,
     /// Frames per second at the median time: 1e6 / median_us.
     pub fps: Option<f64>,
     /// Frames in which the marker was found, in the last pass.
     pub detected: usize,
-    /// Total detector time of the timed passes, seconds.
+    /// Tracked: frames of the last pass for which the tracker gave a search window.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window_searches: Option<usize>,
+    /// Tracked: frames of the last pass in which the marker was found inside the window
+    /// alone (no full-frame search).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub windowed: Option<usize>,
+    /// Total time of the timed passes, seconds.
     pub total_s: Option<f64>,
 }
 
-/// Summary statistics of per-call times in microseconds (sorted in place).
-pub fn summarize(samples: &mut [f64]) -> Option<(f64, f64, f64, f64, f64)> {
-    if samples.is_empty() {
-        return None;
-    }
-    samples.sort_by(f64::total_cmp);
-    let n = samples.len();
-    let median = if n % 2 == 1 {
-        samples[n / 2]
-    } else {
-        (samples[n / 2 - 1] + samples[n / 2]) / 2.0
-    };
-    let p99 = samples[((0.99 * n as f64).ceil() as usize).clamp(1, n) - 1];
-    let mean = samples.iter().sum::<f64>() / n as f64;
-    Some((median, p99, mean, samples[0], samples[n - 1]))
+/// What one pass over the frames found.
+#[derive(Clone, Copy, Debug, Default)]
+struct PassCounts {
+    detected: usize,
+    window_searches: usize,
+    windowed: usize,
 }
 
-/// One pass over all frames; returns the frames with a detection.
-fn pass(detector: &mut Detector, views: &[GrayView<'_>], samples: Option<&mut Vec<f64>>) -> usize {
-    let mut found = 0;
-    match samples {
-        Some(samples) => {
-            for view in views {
-                let start = Instant::now();
-                let det = detector.detect(view);
-                samples.push(start.elapsed().as_secs_f64() * 1e6);
-                found += usize::from(det.is_some());
-            }
+/// One pass of the detector over all frames, each timed into `samples` when given.
+fn full_pass(
+    detector: &mut Detector,
+    views: &[GrayView<'_>],
+    mut samples: Option<&mut Vec<f64>>,
+) -> PassCounts {
+    let mut counts = PassCounts::default();
+    for view in views {
+        let start = Instant::now();
+        let det = detector.detect(view);
+        if let Some(samples) = samples.as_deref_mut() {
+            samples.push(start.elapsed().as_secs_f64() * 1e6);
         }
-        None => {
-            for view in views {
-                found += usize::from(detector.detect(view).is_some());
-            }
+        counts.detected += usize::from(det.is_some());
+    }
+    counts
+}
+
+/// One pass over the sequence as the daemon's detector thread runs it, with a fresh tracker
+/// (so every pass sees the same sequence): per frame, the tracker's window at the frame's
+/// time, perception there (or on the whole frame), the observation. Each frame's work is
+/// timed into `samples` when given.
+fn tracked_pass(
+    perception: &mut Perception,
+    setup: &Settings,
+    views: &[GrayView<'_>],
+    times: &[Duration],
+    mut samples: Option<&mut Vec<f64>>,
+) -> Result<PassCounts, CliError> {
+    let mut guidance = Guidance::new(setup)?;
+    let mut counts = PassCounts::default();
+    for (view, t) in views.iter().zip(times) {
+        let start = Instant::now();
+        let region = guidance
+            .tracker_mut()
+            .region(*t, view.width(), view.height());
+        let look = perception.look(view, region)?;
+        if let Some(seen) = &look.seen {
+            guidance.observe(seen, *t);
+        }
+        if let Some(samples) = samples.as_deref_mut() {
+            samples.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+        counts.detected += usize::from(look.seen.is_some());
+        counts.window_searches += usize::from(region.is_some());
+        counts.windowed += usize::from(look.windowed);
+    }
+    Ok(counts)
+}
+
+/// What is timed: the detector alone, or the daemon's tracked path.
+enum Work<'a> {
+    Full(Box<Detector>),
+    Tracked {
+        perception: Box<Perception>,
+        setup: &'a Settings,
+        times: Vec<Duration>,
+    },
+}
+
+impl Work<'_> {
+    fn pass(
+        &mut self,
+        views: &[GrayView<'_>],
+        samples: Option<&mut Vec<f64>>,
+    ) -> Result<PassCounts, CliError> {
+        match self {
+            Work::Full(detector) => Ok(full_pass(detector, views, samples)),
+            Work::Tracked {
+                perception,
+                setup,
+                times,
+            } => tracked_pass(perception, setup, views, times, samples),
         }
     }
-    found
 }
 
 /// Runs `follower bench`.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let setup = args.detector.settings()?;
-    let mut detector = setup.detector()?;
+    let fps = args.fps.unwrap_or(DEFAULT_FPS);
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(CliError::usage(format!(
+            "--fps must be a positive number, got {fps}"
+        )));
+    }
     let inputs = expand(&args.paths)?;
 
-    let mut frames: Vec<Frame> = Vec::with_capacity(inputs.len());
-    for input in &inputs {
+    // Each decoded frame with its input position and path (for its time when tracked).
+    let mut frames: Vec<(usize, PathBuf, Frame)> = Vec::with_capacity(inputs.len());
+    for (i, input) in inputs.iter().enumerate() {
         match input {
             Input::File(path) => match load_gray(path) {
-                Ok(f) => frames.push(f),
+                Ok(f) => frames.push((i, path.clone(), f)),
                 Err(e) => eprintln!("warning: skipped: {e}"),
             },
             Input::Unlisted { error, .. } => eprintln!("warning: skipped: {error}"),
         }
     }
     let mut views = Vec::with_capacity(frames.len());
-    for f in &frames {
+    let mut kept = Vec::with_capacity(frames.len());
+    for (i, path, f) in &frames {
         match GrayView::new(&f.data, f.width, f.height) {
-            Ok(v) => views.push(v),
+            Ok(v) => {
+                views.push(v);
+                kept.push((*i, path));
+            }
             Err(e) => eprintln!("warning: skipped a frame: {e}"),
         }
     }
@@ -115,9 +197,29 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     }
     eprintln!("bench: {} frames decoded into memory", views.len());
 
+    let mut work = if args.detector.track {
+        let mut clock = FrameTimes::new(Duration::from_secs_f64(1.0 / fps));
+        let recorded = kept
+            .iter()
+            .filter(|(_, path)| clock.recorded(path).is_some())
+            .count();
+        let times: Vec<Duration> = kept.iter().map(|(i, path)| clock.time(path, *i)).collect();
+        eprintln!(
+            "bench: tracked: {recorded} of {} frame times from index.jsonl, the others at {fps} fps",
+            times.len()
+        );
+        Work::Tracked {
+            perception: Box::new(Perception::new(&setup)?),
+            setup: &setup,
+            times,
+        }
+    } else {
+        Work::Full(Box::new(setup.detector()?))
+    };
+
     // A warm-up pass (not in the report) grows the detector's buffers.
     let start = Instant::now();
-    pass(&mut detector, &views, None);
+    work.pass(&views, None)?;
     let warm = start.elapsed();
     let cap = MAX_PASSES
         .min((MAX_SAMPLES / views.len() as u64).max(1))
@@ -135,7 +237,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     }
 
     let mut samples = Vec::new();
-    let mut detected = 0;
+    let mut counts = PassCounts::default();
     let mut iterations = 0u64;
     let started = Instant::now();
     loop {
@@ -148,40 +250,29 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         if !more {
             break;
         }
-        detected = pass(&mut detector, &views, Some(&mut samples));
+        counts = work.pass(&views, Some(&mut samples))?;
         iterations += 1;
     }
     let total_us: f64 = samples.iter().sum();
     let stats = summarize(&mut samples);
+    let tracked = matches!(work, Work::Tracked { .. });
     let report = BenchReport {
+        mode: if tracked { "tracked" } else { "full" },
         frames: views.len(),
         iterations,
         samples: samples.len(),
-        median_us: stats.and_then(|s| round(s.0, 2)),
-        p99_us: stats.and_then(|s| round(s.1, 2)),
-        mean_us: stats.and_then(|s| round(s.2, 2)),
-        min_us: stats.and_then(|s| round(s.3, 2)),
-        max_us: stats.and_then(|s| round(s.4, 2)),
-        fps: stats.and_then(|s| round(1e6 / s.0, 2)),
-        detected,
+        median_us: stats.and_then(|s| round(s.median, 2)),
+        p99_us: stats.and_then(|s| round(s.p99, 2)),
+        mean_us: stats.and_then(|s| round(s.mean, 2)),
+        min_us: stats.and_then(|s| round(s.min, 2)),
+        max_us: stats.and_then(|s| round(s.max, 2)),
+        fps: stats.and_then(|s| round(1e6 / s.median, 2)),
+        detected: counts.detected,
+        window_searches: tracked.then_some(counts.window_searches),
+        windowed: tracked.then_some(counts.windowed),
         total_s: round(total_us / 1e6, 4),
     };
     let mut out = JsonLines::stdout();
     out.write(&report)?;
     out.flush()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn statistics() {
-        let mut s = vec![5.0, 1.0, 3.0, 2.0, 4.0];
-        assert_eq!(summarize(&mut s), Some((3.0, 5.0, 3.0, 1.0, 5.0)));
-        let mut s: Vec<f64> = (1..=200).map(f64::from).collect();
-        let (median, p99, ..) = summarize(&mut s).unwrap();
-        assert_eq!((median, p99), (100.5, 198.0));
-        assert_eq!(summarize(&mut []), None);
-    }
 }

@@ -23,7 +23,9 @@ pub struct Cli {
 pub enum Command {
     /// Find the marker in image files; one JSON line per frame on stdout.
     Detect(DetectArgs),
-    /// Time the detector alone on frames preloaded into memory; one JSON object on stdout.
+    /// Time the detector alone on frames preloaded into memory (with --track: the daemon's
+    /// per-frame perception and tracking over the frames as one sequence); one JSON object
+    /// on stdout.
     Bench(BenchArgs),
     /// Write a print-accurate SVG of the marker.
     Marker(MarkerArgs),
@@ -178,6 +180,10 @@ pub struct BenchArgs {
     /// Timed passes over all frames [default: enough for 2 s, at least 3].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub iterations: Option<u32>,
+    /// With --track: frames per second of frames that have no timestamp in their folder's
+    /// index.jsonl [default: 30].
+    #[arg(long, value_name = "FPS", requires = "track")]
+    pub fps: Option<f64>,
     /// Image files or directories of them (taken sorted by name), in this order.
     #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,

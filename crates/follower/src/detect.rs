@@ -8,26 +8,21 @@
 //! (`"tracked": "predicted"`, no circles). Frame times come from the folder's `index.jsonl`
 //! when `follower record` wrote one, else from a nominal 30 frames per second.
 
-use std::collections::HashMap;
-use std::path::Path;
 use std::time::Duration;
 
-use follower_capture::files::{load_gray, read_index, IndexEntry};
+use follower_capture::files::load_gray;
 use follower_control::Tracker;
 use follower_detector::GrayView;
 
 use crate::cli::DetectArgs;
 use crate::error::CliError;
-use crate::inputs::{expand, Input};
+use crate::inputs::{expand, FrameTimes, Input};
 use crate::output::JsonLines;
 use crate::report::{ErrorLine, FrameLine};
 use follower_runtime::pipeline::{observation, Perception};
 
 /// Frame interval assumed for `--track` when the frames carry no timestamps.
-const NOMINAL_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
-
-/// Per folder: its recording index by frame file name, once read (`None`: it has none).
-type Indexes = HashMap<std::path::PathBuf, Option<HashMap<String, IndexEntry>>>;
+pub const NOMINAL_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
 
 /// Runs `follower detect`.
 pub fn run(args: &DetectArgs) -> Result<(), CliError> {
@@ -39,7 +34,7 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         None
     };
     let inputs = expand(&args.paths)?;
-    let mut indexes = Indexes::new();
+    let mut times = FrameTimes::new(NOMINAL_INTERVAL);
     let mut out = JsonLines::stdout();
     let mut warned = false;
     for (i, input) in inputs.iter().enumerate() {
@@ -73,7 +68,7 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
             continue;
         };
         // Only tracking needs the frame's time (and so its folder's index.jsonl).
-        let t = frame_time(path, i, &mut indexes);
+        let t = times.time(path, i);
         let region = tracker.region(t, frame.width, frame.height);
         let look = perception.look(&view, region)?;
         if let Some(seen) = &look.seen {
@@ -101,20 +96,4 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         }
     }
     out.flush()
-}
-
-/// The time of the `i`-th input frame: its recorded timestamp when its folder has an index
-/// entry for it, else `i` nominal intervals.
-fn frame_time(path: &Path, i: usize, indexes: &mut Indexes) -> Duration {
-    let nominal = NOMINAL_INTERVAL * u32::try_from(i).unwrap_or(u32::MAX);
-    let (Some(dir), Some(file)) = (path.parent(), path.file_name().and_then(|f| f.to_str())) else {
-        return nominal;
-    };
-    let index = indexes
-        .entry(dir.to_path_buf())
-        .or_insert_with(|| read_index(dir).ok().flatten());
-    index
-        .as_ref()
-        .and_then(|m| m.get(file))
-        .map_or(nominal, |e| Duration::from_micros(e.t_us))
 }

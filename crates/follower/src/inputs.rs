@@ -1,8 +1,11 @@
-//! The PATH arguments of `detect` and `bench`, expanded into frames in order.
+//! The PATH arguments of `detect` and `bench`, expanded into frames in order, and the
+//! frames' times when they are tracked as one sequence.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
-use follower_capture::files::list_frames;
+use follower_capture::files::{list_frames, read_index, IndexEntry};
 use follower_capture::CaptureError;
 
 use crate::error::CliError;
@@ -72,4 +75,43 @@ pub fn expand(paths: &[PathBuf]) -> Result<Vec<Input>, CliError> {
         return Err(CliError::Usage(lines));
     }
     Ok(inputs)
+}
+
+/// The times of tracked input frames: a frame's recorded timestamp when its folder has an
+/// `index.jsonl` entry for it (`follower record`, `follower render`), else its position in
+/// the inputs times a nominal frame interval.
+pub struct FrameTimes {
+    interval: Duration,
+    /// Per folder: its recording index by frame file name, once read (`None`: it has none).
+    indexes: HashMap<PathBuf, Option<HashMap<String, IndexEntry>>>,
+}
+
+impl FrameTimes {
+    /// Frame times with `interval` between frames that have no recorded timestamp.
+    pub fn new(interval: Duration) -> Self {
+        Self {
+            interval,
+            indexes: HashMap::new(),
+        }
+    }
+
+    /// The time of the `i`-th input frame, at `path`.
+    pub fn time(&mut self, path: &Path, i: usize) -> Duration {
+        self.recorded(path)
+            .unwrap_or_else(|| self.interval * u32::try_from(i).unwrap_or(u32::MAX))
+    }
+
+    /// The recorded timestamp of the frame at `path`, if its folder's index has one.
+    pub fn recorded(&mut self, path: &Path) -> Option<Duration> {
+        let dir = path.parent()?;
+        let file = path.file_name().and_then(|f| f.to_str())?;
+        let index = self
+            .indexes
+            .entry(dir.to_path_buf())
+            .or_insert_with(|| read_index(dir).ok().flatten());
+        index
+            .as_ref()
+            .and_then(|m| m.get(file))
+            .map(|e| Duration::from_micros(e.t_us))
+    }
 }
