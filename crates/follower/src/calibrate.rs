@@ -9,7 +9,9 @@
 //!
 //! Stdout is valid TOML: the report as `#` comments, then the fragment, so it can be pasted
 //! into a configuration file as it is. `--out-config` writes the same text to a file, and
-//! `--plot` draws the fit (PNG). A progress bar shows on stderr when it is a terminal.
+//! `--plot` draws the fit (PNG; a build with the `research` feature only: without it
+//! `--plot` is a usage error, exit 2, before any frame is read). A progress bar shows on
+//! stderr when it is a terminal.
 
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
@@ -30,6 +32,7 @@ use crate::error::CliError;
 use crate::inputs::{expand, frame_name, Input};
 use follower_runtime::{Overrides, Settings};
 
+#[cfg(feature = "research")]
 mod plot;
 
 /// `follower calibrate`.
@@ -64,7 +67,8 @@ pub struct CommonArgs {
     /// Also write the config fragment to this file.
     #[arg(long, value_name = "FILE")]
     pub out_config: Option<PathBuf>,
-    /// Draw the fit into this PNG file.
+    /// Draw the fit into this PNG file (builds with the research feature only; the robot's
+    /// build refuses --plot, exit 2).
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
 }
@@ -122,6 +126,17 @@ pub struct IntrinsicsArgs {
 
 /// Runs `follower calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
+    let common = match &args.command {
+        CalibrateCommand::Thesis(a) => &a.common,
+        CalibrateCommand::Intrinsics(a) => &a.common,
+    };
+    if common.plot.is_some() && !cfg!(feature = "research") {
+        return Err(CliError::usage(
+            "--plot: this follower was built without the research feature (the robot's \
+             build), which draws the PNG plots; leave --plot out for the fitted config, or \
+             build with the default features: cargo build --release -p follower",
+        ));
+    }
     match &args.command {
         CalibrateCommand::Thesis(a) => thesis(a),
         CalibrateCommand::Intrinsics(a) => intrinsics(a),
@@ -319,6 +334,7 @@ fn thesis(args: &ThesisArgs) -> Result<(), CliError> {
     let fit = fit_thesis(&samples).context("the thesis fit failed")?;
     let text = thesis_report(&fit, rows.len(), &skipped);
     emit(&text, args.common.out_config.as_deref())?;
+    #[cfg(feature = "research")]
     if let Some(p) = &args.common.plot {
         plot::thesis(&fit, p).with_context(|| format!("cannot draw {}", p.display()))?;
     }
@@ -525,6 +541,7 @@ fn intrinsics(args: &IntrinsicsArgs) -> Result<(), CliError> {
     })?;
     let text = intrinsics_report(&fit, &opts, frames.len(), &skipped);
     emit(&text, args.common.out_config.as_deref())?;
+    #[cfg(feature = "research")]
     if let Some(p) = &args.common.plot {
         plot::intrinsics(&fit, p).with_context(|| format!("cannot draw {}", p.display()))?;
     }

@@ -38,10 +38,12 @@ pub enum Command {
     /// Lockstep bridge for external simulators: frames on stdin (16-byte header, then 8-bit
     /// grayscale), one JSON command line per frame on stdout, time from the timestamps.
     Step(StepArgs),
+    #[cfg(feature = "research")]
     /// Closed-loop simulation: a simulated robot follows a marker along a scenario's path
     /// through the real detector, tracker, controller and motor shaping; prints the metrics
     /// as one JSON object.
     Sim(SimArgs),
+    #[cfg(feature = "research")]
     /// Render a short synthetic sequence (PNG frames and truth.jsonl) with the scene
     /// renderer: the marker walking across a cluttered room.
     Render(RenderArgs),
@@ -53,8 +55,10 @@ pub enum Command {
     /// Calibrate from frames of the marker: the thesis' k and bearing table, or the camera's
     /// intrinsics; prints a config fragment.
     Calibrate(crate::calibrate::CalibrateArgs),
+    #[cfg(feature = "research")]
     /// Train the SVM + k-NN circle classifier on rendered scenes and write its model.
     Train(crate::train::TrainArgs),
+    #[cfg(feature = "research")]
     /// Compare cc, cc+classifier, hough and hough+classifier on a truth-annotated directory.
     Compare(crate::compare::CompareArgs),
 }
@@ -265,6 +269,7 @@ pub struct StepArgs {
 }
 
 /// `follower sim`.
+#[cfg(feature = "research")]
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// A built-in scenario (straight, turns, stop_and_go, occlusion, leave_view) or a
@@ -282,6 +287,7 @@ pub struct SimArgs {
 }
 
 /// `follower render`.
+#[cfg(feature = "research")]
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// Directory to write the frames (0000.png, ...) and truth.jsonl into (created if
@@ -301,6 +307,7 @@ pub struct RenderArgs {
 }
 
 /// The motion `follower render` draws.
+#[cfg(feature = "research")]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum RenderPath {
     /// The marker walking across the room and back.
@@ -362,6 +369,27 @@ mod tests {
     #[test]
     fn clap_definition_is_consistent() {
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn research_commands_come_with_the_research_feature() {
+        for name in ["sim", "render", "train", "compare"] {
+            let present = Cli::command().find_subcommand(name).is_some();
+            assert_eq!(present, cfg!(feature = "research"), "{name}");
+        }
+        for name in [
+            "run",
+            "step",
+            "detect",
+            "bench",
+            "record",
+            "cameras",
+            "calibrate",
+            "marker",
+            "check-config",
+        ] {
+            assert!(Cli::command().find_subcommand(name).is_some(), "{name}");
+        }
     }
 
     #[test]

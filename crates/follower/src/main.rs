@@ -5,6 +5,11 @@
 //! cameras (`record`, `cameras`), calibration, the marker's print (`marker`), configuration
 //! checks (`check-config`), and the research tools (`sim`, `render`, `train`, `compare`).
 //!
+//! The research tools, and the PNG plots of `calibrate --plot`, come with the `research`
+//! feature (on by default). The robot's build, `--no-default-features`, has neither: its
+//! `--help` lists only the robot's commands, and a research command given to it stops with
+//! a "built without the research feature" error (exit 2).
+//!
 //! The daemon itself, its configuration and settings live in the `follower-runtime` library;
 //! this binary parses arguments ([`cli`]), calls the library or a subcommand's module, and
 //! turns errors into exit codes here and nowhere else: 2 for bad usage, configuration or
@@ -15,20 +20,25 @@ mod calibrate;
 mod cameras;
 mod check_config;
 mod cli;
+#[cfg(feature = "research")]
 mod compare;
 mod detect;
 mod error;
+#[cfg(feature = "research")]
 mod font;
 mod inputs;
 mod logging;
 mod marker_svg;
 mod output;
 mod record;
+#[cfg(feature = "research")]
 mod render;
 mod report;
 mod run;
+#[cfg(feature = "research")]
 mod sim;
 mod step;
+#[cfg(feature = "research")]
 mod train;
 
 use std::process::ExitCode;
@@ -38,7 +48,23 @@ use clap::Parser;
 use crate::cli::{Cli, Command};
 use crate::error::CliError;
 
+/// The subcommands that only a build with the `research` feature has.
+#[cfg(not(feature = "research"))]
+const RESEARCH_COMMANDS: [&str; 4] = ["sim", "render", "train", "compare"];
+
 fn main() -> ExitCode {
+    #[cfg(not(feature = "research"))]
+    if let Some(name) = std::env::args()
+        .nth(1)
+        .filter(|a| RESEARCH_COMMANDS.contains(&a.as_str()))
+    {
+        eprintln!(
+            "error: `follower {name}` is a research tool, and this follower was built without \
+             the research feature (the robot's build); build with the default features: \
+             cargo build --release -p follower"
+        );
+        return ExitCode::from(error::EXIT_USAGE);
+    }
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Detect(args) => detect::run(args),
@@ -50,12 +76,16 @@ fn main() -> ExitCode {
             logging::init(args.verbose);
             run::run(args)
         }
+        #[cfg(feature = "research")]
         Command::Sim(args) => sim::run(args),
+        #[cfg(feature = "research")]
         Command::Render(args) => render::run(args),
         Command::Record(args) => record::run(args),
         Command::Cameras(args) => cameras::run(args),
         Command::Calibrate(args) => calibrate::run(args),
+        #[cfg(feature = "research")]
         Command::Train(args) => train::run(args),
+        #[cfg(feature = "research")]
         Command::Compare(args) => compare::run(args),
     };
     match result {
