@@ -5,7 +5,8 @@
 #   packaging/build-deb.sh armv7-unknown-linux-gnueabihf    # just one
 #
 # Needs: cargo-deb (`cargo install cargo-deb --locked`), the cross toolchains of
-# .cargo/config.toml (or a `cross build --release` done first and NO_BUILD=1), and
+# .cargo/config.toml (or a `cross build --release -p follower --no-default-features` done
+# first and NO_BUILD=1), and
 # systemd/follower.service (the daemon's unit; the package refuses to build without it).
 # DEB_PROFILE=dev packages the dev-profile binaries instead (CI). Prints each package's path and `dpkg -c` listing. Packages land in
 # ${CARGO_TARGET_DIR:-target}/<target>/debian/.
@@ -31,7 +32,9 @@ for target in "${targets[@]}"; do
         armv7-unknown-linux-gnueabihf | aarch64-unknown-linux-gnu) ;;
         *) echo "error: unsupported target $target" >&2; exit 2 ;;
     esac
-    args=(-p follower --target "$target")
+    # The robot build: the research tools (sim, render, compare, train, calibrate's plots) stay
+    # out of the package (docs/deployment.md).
+    args=(-p follower --target "$target" --no-default-features)
     [ "${NO_BUILD:-0}" = 1 ] && args+=(--no-build)
     # DEB_PROFILE=dev packages the dev-profile binary (CI's packaging check); default release.
     [ "${DEB_PROFILE:-release}" != release ] && args+=(--profile "$DEB_PROFILE")
