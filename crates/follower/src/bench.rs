@@ -102,8 +102,9 @@ fn full_pass(
 
 /// One pass over the sequence as the daemon's detector thread runs it, with a fresh tracker
 /// (so every pass sees the same sequence): per frame, the tracker's window at the frame's
-/// time, perception there (or on the whole frame), the observation. Each frame's work is
-/// timed into `samples` when given.
+/// time, perception there (or on the whole frame), the observation. Perception keeps its
+/// buffers across passes, warm as in the daemon. Each frame's work is timed into `samples`
+/// when given.
 fn tracked_pass(
     perception: &mut Perception,
     setup: &Settings,

@@ -38,14 +38,14 @@ pub enum Command {
     /// Lockstep bridge for external simulators: frames on stdin (16-byte header, then 8-bit
     /// grayscale), one JSON command line per frame on stdout, time from the timestamps.
     Step(StepArgs),
-    #[cfg(feature = "research")]
     /// Closed-loop simulation: a simulated robot follows a marker along a scenario's path
     /// through the real detector, tracker, controller and motor shaping; prints the metrics
     /// as one JSON object.
-    Sim(SimArgs),
     #[cfg(feature = "research")]
+    Sim(SimArgs),
     /// Render a short synthetic sequence (PNG frames and truth.jsonl) with the scene
     /// renderer: the marker walking across a cluttered room.
+    #[cfg(feature = "research")]
     Render(RenderArgs),
     /// Record frames from a camera or a recording to disk, with an index of timestamps;
     /// Ctrl-C stops it with everything written intact.
@@ -55,11 +55,11 @@ pub enum Command {
     /// Calibrate from frames of the marker: the thesis' k and bearing table, or the camera's
     /// intrinsics; prints a config fragment.
     Calibrate(crate::calibrate::CalibrateArgs),
-    #[cfg(feature = "research")]
     /// Train the SVM + k-NN circle classifier on rendered scenes and write its model.
-    Train(crate::train::TrainArgs),
     #[cfg(feature = "research")]
+    Train(crate::train::TrainArgs),
     /// Compare cc, cc+classifier, hough and hough+classifier on a truth-annotated directory.
+    #[cfg(feature = "research")]
     Compare(crate::compare::CompareArgs),
 }
 
