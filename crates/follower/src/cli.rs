@@ -26,7 +26,9 @@ pub struct Cli {
 pub enum Command {
     /// Find the marker in image files; one JSON line per frame on stdout.
     Detect(DetectArgs),
-    /// Time the detector alone on frames preloaded into memory; one JSON object on stdout.
+    /// Time the detector alone on frames preloaded into memory (with --track: the daemon's
+    /// per-frame perception and tracking over the frames as one sequence); one JSON object
+    /// on stdout.
     Bench(BenchArgs),
     /// Write a print-accurate SVG of the marker.
     Marker(MarkerArgs),
@@ -42,9 +44,11 @@ pub enum Command {
     /// Closed-loop simulation: a simulated robot follows a marker along a scenario's path
     /// through the real detector, tracker, controller and motor shaping; prints the metrics
     /// as one JSON object.
+    #[cfg(feature = "research")]
     Sim(SimArgs),
     /// Render a short synthetic sequence (PNG frames and truth.jsonl) with the scene
     /// renderer: the marker walking across a cluttered room.
+    #[cfg(feature = "research")]
     Render(RenderArgs),
     /// Record frames from a camera or a recording to disk, with an index of timestamps;
     /// Ctrl-C stops it with everything written intact.
@@ -55,8 +59,10 @@ pub enum Command {
     /// intrinsics; prints a config fragment.
     Calibrate(crate::calibrate::CalibrateArgs),
     /// Train the SVM + k-NN circle classifier on rendered scenes and write its model.
+    #[cfg(feature = "research")]
     Train(crate::train::TrainArgs),
     /// Compare cc, cc+classifier, hough and hough+classifier on a truth-annotated directory.
+    #[cfg(feature = "research")]
     Compare(crate::compare::CompareArgs),
 }
 
@@ -164,6 +170,10 @@ pub struct BenchArgs {
     /// Timed passes over all frames [default: enough for 2 s, at least 3].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub iterations: Option<u32>,
+    /// With --track: frames per second of frames that have no timestamp in their folder's
+    /// index.jsonl [default: 30].
+    #[arg(long, value_name = "FPS", requires = "track")]
+    pub fps: Option<f64>,
     /// Image files or directories of them (taken sorted by name), in this order.
     #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,
@@ -245,6 +255,7 @@ pub struct StepArgs {
 }
 
 /// `follower sim`.
+#[cfg(feature = "research")]
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// A built-in scenario (straight, turns, stop_and_go, occlusion, leave_view) or a
@@ -262,6 +273,7 @@ pub struct SimArgs {
 }
 
 /// `follower render`.
+#[cfg(feature = "research")]
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// Directory to write the frames (0000.png, ...) and truth.jsonl into (created if
@@ -281,6 +293,7 @@ pub struct RenderArgs {
 }
 
 /// The motion `follower render` draws.
+#[cfg(feature = "research")]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum RenderPath {
     /// The marker walking across the room and back.
@@ -342,6 +355,27 @@ mod tests {
     #[test]
     fn clap_definition_is_consistent() {
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn research_commands_come_with_the_research_feature() {
+        for name in ["sim", "render", "train", "compare"] {
+            let present = Cli::command().find_subcommand(name).is_some();
+            assert_eq!(present, cfg!(feature = "research"), "{name}");
+        }
+        for name in [
+            "run",
+            "step",
+            "detect",
+            "bench",
+            "record",
+            "cameras",
+            "calibrate",
+            "marker",
+            "check-config",
+        ] {
+            assert!(Cli::command().find_subcommand(name).is_some(), "{name}");
+        }
     }
 
     #[test]
