@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use crate::{run, stderr, stdout};
 
-/// design.md's marker: (id, centre in units, diameter in units).
+/// The marker of docs/marker.md: (id, centre in units, diameter in units).
 const GEOMETRY: [(&str, [f64; 2], f64); 4] = [
     ("TL", [2.0, 2.0], 3.0),
     ("TR", [6.0, 2.0], 2.5),

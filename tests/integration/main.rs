@@ -103,7 +103,7 @@ pub fn write_blank_png(path: &Path, w: u32, h: u32) {
 }
 
 /// Renders a fronto-parallel marker (white square of `unit_px * 8`, four black discs of
-/// design.md's geometry) with its top-left corner at (`x0`, `y0`) over a grey background,
+/// the marker's geometry (docs/marker.md)) with its top-left corner at (`x0`, `y0`) over a grey background,
 /// anti-aliased by 4x4 supersampling. Pixel centres are at integer coordinates.
 pub fn marker_image(w: u32, h: u32, x0: f64, y0: f64, unit_px: f64) -> image::GrayImage {
     const CIRCLES: [([f64; 2], f64); 4] = [

@@ -169,7 +169,7 @@ pub fn for_each_paper_point(step: f64, clearance: f64, mut f: impl FnMut([f64; 2
     }
 }
 
-/// The geometry of one pair of circles (design.md's pair table).
+/// The geometry of one pair of circles (the pair table of docs/marker.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairSpec {
     /// The larger circle of the pair.

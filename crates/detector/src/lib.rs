@@ -14,7 +14,7 @@
 //! 4. [`filter`]: size, shape (bounding-box ratio or moment ellipse), black-circle and
 //!    white-surround tests, and sub-pixel refinement on the grey levels (darkness-weighted
 //!    centre, blur-proof darkness sum, ellipse at the circle's own midpoint threshold);
-//! 5. [`recognize`]: pair hypotheses from design.md's pair table, prediction of the other
+//! 5. [`recognize`]: pair hypotheses from the marker's pair table (docs/marker.md), prediction of the other
 //!    circles through the fitted map, verification, chirality, role assignment.
 //!
 //! Beside them: [`geometry`] (the small fixed-size maps recognition fits) and the output type

@@ -5,7 +5,7 @@
 //! 1. **Pair test.** For two candidates, the ratio of their sizes (square root of the area
 //!    ratio, which any affine view keeps) and their distance measured in the larger circle's
 //!    own frame (the vector between them whitened by that circle's ellipse, so tilt and
-//!    rotation cancel) are compared with design.md's pair table.
+//!    rotation cancel) are compared with the marker's pair table (docs/marker.md).
 //! 2. **Hypothesis.** A matching pair with its roles fixes an affine map from marker units to
 //!    the image: the larger circle's ellipse gives the map up to a rotation, the pair's
 //!    direction gives the rotation. The map is a proper rotation times a stretch, so its

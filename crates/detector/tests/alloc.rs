@@ -1,4 +1,4 @@
-//! The detector is allocation-free in steady state (design.md): once it has seen a set of
+//! The detector is allocation-free in steady state (docs/detector.md): once it has seen a set of
 //! frames of one size, detecting on frames of that size again allocates nothing.
 //!
 //! `follower_scene::alloc_count`'s counting allocator counts the allocations of this thread

@@ -3,7 +3,7 @@
 //! Sizes are in millimetres: the document's `width`/`height` carry `mm` and the `viewBox` is
 //! in millimetres, so a viewer or printer at 100% scale reproduces the marker exactly. The
 //! white square (`id="square"`) is `size_mm` on a side; the circles (`id="TL"` ...) follow
-//! design.md's geometry with unit = size / 8. A thin grey cut line runs [`CUT_GAP_MM`] outside
+//! the marker's geometry (`follower_core::marker`, docs/marker.md) with unit = size / 8. A thin grey cut line runs [`CUT_GAP_MM`] outside
 //! the square, so that cutting along it leaves a white border; crop marks beyond the cut line
 //! extend the square's edges (white on white shows no edge), and below them a scale bar as
 //! long as the square's side and a note say what the print must measure.

@@ -1,7 +1,7 @@
 //! `follower record --source SRC --out DIR [--count N]`: any frame source to disk, with an
 //! index of timestamps, for dry-runs and calibration.
 //!
-//! SRC is `v4l:/dev/videoN`, `picam` or `frames:DIR` (design.md). A live source must open at
+//! SRC is `v4l:/dev/videoN`, `picam` or `frames:DIR` (docs/cli.md). A live source must open at
 //! start (a wrong device path fails at once, exit 1); after that it runs through
 //! [`Reconnecting`]: a camera that vanishes is reopened with capped exponential
 //! backoff (`[capture]` `retry_initial_ms`, `retry_max_ms`), each attempt reported on stderr.

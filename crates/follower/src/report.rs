@@ -1,4 +1,4 @@
-//! The per-frame JSON line of `follower detect` (design.md's contract):
+//! The per-frame JSON line of `follower detect` (the contract in docs/cli.md):
 //!
 //! ```text
 //! {"frame": "0001.png", "found": true, "center_px": [x, y],

@@ -1,4 +1,4 @@
-//! `follower sim`: the closed-loop simulator of design.md.
+//! `follower sim`: the closed-loop simulator (docs/simulation.md).
 //!
 //! A scenario (built in, or a TOML file: `docs/simulation.md`) moves the marker along a path;
 //! a simulated differential-drive robot (`follower_sim::robot`) carries the camera. Each
@@ -7,7 +7,7 @@
 //! perception on the tracker's window, `guidance.observe`, `guidance.cycle`, the motor
 //! shaper — with time taken from the frame's timestamp, never the wall clock; the shaped duty
 //! then drives the simulated motors for the next period. At the end it prints one JSON
-//! object with the metrics of `follower_sim::metrics` (design.md's fields first), and with
+//! object with the metrics of `follower_sim::metrics` (the contract's fields first: docs/cli.md), and with
 //! `--out DIR` writes `metrics.json`, `trajectory.png` (top-down plot) and `trace.jsonl`
 //! (one line per frame). Everything is deterministic from the scenario's seed.
 

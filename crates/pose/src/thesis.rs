@@ -1,5 +1,5 @@
-//! The thesis' calibrated models, kept selectable so users can compare (design.md, method step
-//! 6): distance `D = k / d`, with `d` the largest circle's apparent diameter in pixels and `k`
+//! The thesis' calibrated models, kept selectable so users can compare (docs/calibration.md;
+//! the thesis' method step 6): distance `D = k / d`, with `d` the largest circle's apparent diameter in pixels and `k`
 //! the mean of `D * d` over measured pairs; bearing from the centre's horizontal offset `dx`
 //! through a measured `dx -> angle` table with linear interpolation (the thesis' Eq. 3.12), or
 //! `atan(dx / fx)` without a table.

@@ -1,4 +1,4 @@
-//! How well a closed-loop run followed the marker: design.md's `follower sim` metrics, from
+//! How well a closed-loop run followed the marker: the `follower sim` metrics (docs/cli.md), from
 //! one [`Sample`] per simulated frame. `follower sim` and the `follower step` closed-loop test
 //! compute them the same way.
 //!
@@ -25,7 +25,7 @@ use serde::Serialize;
 /// Forward speed under which the robot counts as stopped, m/s.
 pub const STOPPED_M_S: f64 = 0.02;
 
-/// The keys design.md's `follower sim` contract requires in the metrics JSON.
+/// The keys the `follower sim` contract (docs/cli.md) requires in the metrics JSON.
 pub const CONTRACT_KEYS: [&str; 10] = [
     "scenario",
     "duration_s",
@@ -68,7 +68,7 @@ impl Sample {
     }
 }
 
-/// The metrics of a run (design.md's fields first, then extras).
+/// The metrics of a run (the contract's fields first, then extras).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
     /// Scenario name.

@@ -1,6 +1,6 @@
 //! Calibration from frames of the marker itself, no checkerboard needed.
 //!
-//! - [`thesis_fit`]: the thesis' procedure (design.md, method step 6): frames with a measured
+//! - [`thesis_fit`]: the thesis' procedure (its method step 6: docs/calibration.md): frames with a measured
 //!   distance and bearing give `k` of `D = k / d` (the mean of `D * d`), a focal length from
 //!   `tan(bearing) = dx / fx` by least squares, and the measured `dx -> bearing` table.
 //! - [`intrinsics`]: the camera's intrinsics (and optionally radial distortion) from views

@@ -1,4 +1,4 @@
-//! The thesis' calibration (its section 3.4; design.md, method step 6): frames of the marker
+//! The thesis' calibration (its section 3.4 and method step 6: docs/calibration.md): frames of the marker
 //! at measured distances and bearings give
 //!
 //! - `k` of `D = k / d`: the mean of `D * d` over the frames, `d` the largest circle's
