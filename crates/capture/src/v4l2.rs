@@ -26,7 +26,8 @@
 //! half-way through its step. The first read leaves the wait to the stream (with the same
 //! timeout), since buffer 0 is queued only then, and so does every read if the driver granted
 //! a single buffer. Should that wait run out or be interrupted, the next read dequeues one
-//! buffer to put the stream back in step, and that frame is lost.
+//! buffer to put the stream back in step, and drops that frame (counted in
+//! [`FrameSource::dropped_frames`], not as a bad one).
 //!
 //! Timestamps are taken from the monotonic clock when a buffer is dequeued (relative to the
 //! source's opening). `v4l` does hand out the driver's buffer timestamp, but as a bare
@@ -386,11 +387,14 @@ impl FrameSource for V4l2Source {
         loop {
             if self.resync {
                 // A buffer is queued: wait for it and dequeue it, and the stream's next step
-                // re-queues it. Its frame is lost.
+                // re-queues it. Its frame is dropped (counted, its number skipped), not a bad
+                // one.
                 self.wait_readable()?;
                 CaptureStream::dequeue(&mut self.stream)
                     .map_err(device_error(&self.path, "dequeue"))?;
                 self.resync = false;
+                self.seq += 1;
+                self.dropped += 1;
             }
             if self.poll_ahead && !self.first {
                 self.wait_readable()?;
