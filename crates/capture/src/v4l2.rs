@@ -45,7 +45,8 @@
 //! with anything but `ENODEV` (the kernel answers `ENODEV` once a device is unplugged or
 //! unbound, which the VM suite does mid-stream), and `set_format`'s reading back of the
 //! format if the driver names a field order, colour space, quantization or transfer function
-//! that `linux/videodev2.h` does not define.
+//! that `linux/videodev2.h` does not define. (Its control API panics on control types it does
+//! not know, vivid's among them; nothing here uses it.)
 //!
 //! [`list_devices`] enumerates `/dev/video*` for `follower cameras`.
 
