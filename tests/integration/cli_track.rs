@@ -4,7 +4,7 @@
 
 use follower_scene::{Background, Effects, MarkerPose, Scene};
 
-use crate::detector_support::{pose_at_pixel, Case};
+use crate::scenes::{pose_at_pixel, Case};
 use crate::{json_lines, run, stderr};
 
 fn save(img: &follower_scene::GrayImage, path: &std::path::Path) {
@@ -23,7 +23,7 @@ fn track_predicts_through_a_hidden_frame_and_lets_go_off_the_edge() {
     for i in 0..28usize {
         let u = 300.0 + 20.0 * i as f64;
         let pose: MarkerPose = pose_at_pixel(1.0, u, 240.0).yaw(10.0);
-        let case = Case::marker(format!("walk {i}"), pose)
+        let case = Case::marker(pose)
             .effects(Effects::typical())
             .seed(40 + i as u64);
         let frame = if i == hidden {

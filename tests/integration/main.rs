@@ -14,7 +14,7 @@ mod cli_run;
 mod cli_sim;
 mod cli_step;
 mod cli_track;
-mod detector_support;
+mod scenes;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -20,7 +20,7 @@
 //! `v4l`'s stream hands out one buffer at a time: each `next()` re-queues the buffer it handed
 //! out last, then waits for and dequeues the next one. [`V4l2Source::open`] queues every
 //! buffer but the first (which that first `next()` queues) and starts streaming, so a device
-//! that cannot stream fails at open as before. Every read but the first then polls the device
+//! that cannot stream fails at open. Every read but the first then polls the device
 //! itself (retrying on `EINTR`; `POLLERR`/`POLLHUP` without data means the device is gone)
 //! and only asks the stream once a buffer is ready, so the stream's own wait never runs out
 //! half-way through its step. The first read leaves the wait to the stream (with the same
@@ -41,12 +41,14 @@
 //! bytes inside a multi-byte character would panic), and the enumeration turns any error into
 //! the end of the list. Here the names are decoded lossily, and an error is an error. A path
 //! with a NUL byte is refused before `v4l` sees it (its open unwraps the C string). What of
-//! `v4l` can still panic on the device's word: its stream's `Drop` if stopping the stream fails
-//! with anything but `ENODEV` (the kernel answers `ENODEV` once a device is unplugged or
-//! unbound, which the VM suite does mid-stream), and `set_format`'s reading back of the
+//! `v4l` can still panic on the device's word: its stream's `Drop` if stopping the stream or
+//! releasing its buffers (`VIDIOC_REQBUFS` with a count of 0) fails with anything but `ENODEV`
+//! (the kernel answers `ENODEV` once a device is unplugged or unbound, which the VM suite does
+//! mid-stream), its device handle's `Drop` if `close` fails, and `set_format`'s reading back of the
 //! format if the driver names a field order, colour space, quantization or transfer function
 //! that `linux/videodev2.h` does not define. (Its control API panics on control types it does
-//! not know, vivid's among them; nothing here uses it.)
+//! not know, vivid's among them; nothing here uses it.) Such a panic happens on the capture
+//! thread; the motor guard's panic hook stops the motors for any panic in the process.
 //!
 //! [`list_devices`] enumerates `/dev/video*` for `follower cameras`.
 

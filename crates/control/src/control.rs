@@ -25,7 +25,7 @@ use std::time::Duration;
 
 use follower_core::ConfigIssue;
 
-use crate::error::{check_range, first};
+use crate::error::check_range;
 
 /// Gains of a PID term.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -147,7 +147,7 @@ impl ControlConfig {
 
     /// Checks every setting; the error is the first of [`ControlConfig::issues`].
     pub fn validate(&self) -> Result<(), ConfigIssue> {
-        first(self.issues())
+        ConfigIssue::first(self.issues())
     }
 }
 

@@ -14,11 +14,3 @@ pub(crate) fn check_range(key: &str, value: f64, lo: f64, hi: f64) -> Option<Con
         ))
     }
 }
-
-/// The first of `issues`, as a validation result.
-pub(crate) fn first(issues: Vec<ConfigIssue>) -> Result<(), ConfigIssue> {
-    match issues.into_iter().next() {
-        Some(issue) => Err(issue),
-        None => Ok(()),
-    }
-}

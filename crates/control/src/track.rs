@@ -28,7 +28,7 @@ use std::time::Duration;
 
 use follower_core::ConfigIssue;
 
-use crate::error::{check_range, first};
+use crate::error::check_range;
 use crate::kalman::Cv1;
 
 /// Tracker settings (`[tracking]` in the configuration file).
@@ -124,7 +124,7 @@ impl TrackerConfig {
 
     /// Checks every setting; the error is the first of [`TrackerConfig::issues`].
     pub fn validate(&self) -> Result<(), ConfigIssue> {
-        first(self.issues())
+        ConfigIssue::first(self.issues())
     }
 }
 

@@ -77,6 +77,14 @@ impl ConfigIssue {
         self
     }
 
+    /// The first of `issues` as a validation result: `Ok` when there are none.
+    pub fn first(issues: Vec<ConfigIssue>) -> Result<(), ConfigIssue> {
+        match issues.into_iter().next() {
+            Some(issue) => Err(issue),
+            None => Ok(()),
+        }
+    }
+
     /// The first of `fields` (key, value) that is not a finite number, as a problem.
     pub fn require_finite(fields: &[(&str, f64)]) -> Result<(), ConfigIssue> {
         match fields.iter().find(|(_, v)| !v.is_finite()) {

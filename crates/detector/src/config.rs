@@ -200,10 +200,7 @@ impl DetectorConfig {
 
     /// Checks every value's range; the error is the first of [`DetectorConfig::issues`].
     pub fn validate(&self) -> Result<(), ConfigIssue> {
-        match self.issues().into_iter().next() {
-            Some(issue) => Err(issue),
-            None => Ok(()),
-        }
+        ConfigIssue::first(self.issues())
     }
 }
 

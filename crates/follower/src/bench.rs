@@ -17,7 +17,7 @@ use follower_capture::files::load_gray;
 use follower_capture::Frame;
 use follower_core::stats::summarize;
 use follower_detector::{Detector, GrayView};
-use follower_runtime::pipeline::{Guidance, Perception};
+use follower_runtime::pipeline::{perceive, Guidance, Perception};
 use follower_runtime::Settings;
 use serde::Serialize;
 
@@ -34,8 +34,6 @@ pub const MIN_PASSES: u64 = 3;
 pub const MAX_PASSES: u64 = 10_000;
 /// Most timed detector calls (frames x passes) run by default, to bound memory.
 pub const MAX_SAMPLES: u64 = 5_000_000;
-/// Frames per second of tracked frames without a recorded timestamp, unless `--fps` says.
-pub const DEFAULT_FPS: f64 = 30.0;
 
 /// The JSON object `bench` prints.
 #[derive(Debug, Serialize)]
@@ -116,18 +114,12 @@ fn tracked_pass(
     let mut counts = PassCounts::default();
     for (view, t) in views.iter().zip(times) {
         let start = Instant::now();
-        let region = guidance
-            .tracker_mut()
-            .region(*t, view.width(), view.height());
-        let look = perception.look(view, region)?;
-        if let Some(seen) = &look.seen {
-            guidance.observe(seen, *t);
-        }
+        let (look, windowed_search) = perceive(perception, &mut guidance, view, *t)?;
         if let Some(samples) = samples.as_deref_mut() {
             samples.push(start.elapsed().as_secs_f64() * 1e6);
         }
         counts.detected += usize::from(look.seen.is_some());
-        counts.window_searches += usize::from(region.is_some());
+        counts.window_searches += usize::from(windowed_search);
         counts.windowed += usize::from(look.windowed);
     }
     Ok(counts)
@@ -163,10 +155,10 @@ impl Work<'_> {
 /// Runs `follower bench`.
 pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let setup = args.detector.settings()?;
-    let fps = args.fps.unwrap_or(DEFAULT_FPS);
+    let fps = args.fps.unwrap_or(f64::from(crate::inputs::DEFAULT_FPS));
     if !(fps.is_finite() && fps > 0.0) {
         return Err(CliError::usage(format!(
-            "--fps must be a positive number, got {fps}"
+            "--fps: must be a positive number, got {fps}"
         )));
     }
     let inputs = expand(&args.paths)?;

@@ -131,11 +131,11 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
         CalibrateCommand::Intrinsics(a) => &a.common,
     };
     if common.plot.is_some() && !cfg!(feature = "research") {
-        return Err(CliError::usage(
-            "--plot: this follower was built without the research feature (the robot's \
-             build), which draws the PNG plots; leave --plot out for the fitted config, or \
-             build with the default features: cargo build --release -p follower",
-        ));
+        return Err(CliError::usage(format!(
+            "--plot: the PNG plots need the research feature (leave --plot out for the \
+             fitted config): {}",
+            crate::error::RESEARCH_HINT
+        )));
     }
     match &args.command {
         CalibrateCommand::Thesis(a) => thesis(a),

@@ -224,7 +224,7 @@ pub struct RunArgs {
     #[arg(long = "loop")]
     pub looping: bool,
     /// Camera (without --dry-run): `v4l:/dev/videoN`, `picam` or `frames:DIR`.
-    #[arg(long, value_name = "SRC", default_value = "v4l:/dev/video0")]
+    #[arg(long, value_name = "SRC", default_value = follower_runtime::daemon::DEFAULT_SOURCE)]
     pub source: String,
     /// Log more: -v traces every control cycle and observation (debug), -vv everything.
     #[arg(short, long, action = clap::ArgAction::Count)]

@@ -22,7 +22,8 @@ use crate::report::{ErrorLine, FrameLine};
 use follower_runtime::pipeline::{observation, Perception};
 
 /// Frame interval assumed for `--track` when the frames carry no timestamps.
-pub const NOMINAL_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
+pub const NOMINAL_INTERVAL: Duration =
+    Duration::from_nanos(1_000_000_000 / crate::inputs::DEFAULT_FPS as u64);
 
 /// Runs `follower detect`.
 pub fn run(args: &DetectArgs) -> Result<(), CliError> {

@@ -7,6 +7,10 @@ pub const EXIT_USAGE: u8 = 2;
 /// Exit code for a failure while running (an output that cannot be written, ...).
 pub const EXIT_RUNTIME: u8 = 1;
 
+/// How to get what a build without the `research` feature (the robot's) leaves out.
+pub const RESEARCH_HINT: &str = "this follower was built without the research feature (the \
+     robot's build); build with the default features: cargo build --release -p follower";
+
 /// A subcommand's failure.
 #[derive(Debug)]
 pub enum CliError {

@@ -77,6 +77,10 @@ pub fn expand(paths: &[PathBuf]) -> Result<Vec<Input>, CliError> {
     Ok(inputs)
 }
 
+/// Frames per second assumed for tracked frames without a recorded timestamp (`detect
+/// --track`, and `bench --track` unless `--fps` says).
+pub const DEFAULT_FPS: u32 = 30;
+
 /// The times of tracked input frames: a frame's recorded timestamp when its folder has an
 /// `index.jsonl` entry for it (`follower record`, `follower render`), else its position in
 /// the inputs times a nominal frame interval.

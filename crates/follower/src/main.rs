@@ -54,14 +54,14 @@ const RESEARCH_COMMANDS: [&str; 4] = ["sim", "render", "train", "compare"];
 
 fn main() -> ExitCode {
     #[cfg(not(feature = "research"))]
-    if let Some(name) = std::env::args()
+    if let Some(name) = std::env::args_os()
         .nth(1)
+        .and_then(|a| a.into_string().ok())
         .filter(|a| RESEARCH_COMMANDS.contains(&a.as_str()))
     {
         eprintln!(
-            "error: `follower {name}` is a research tool, and this follower was built without \
-             the research feature (the robot's build); build with the default features: \
-             cargo build --release -p follower"
+            "error: `follower {name}` is a research tool: {}",
+            error::RESEARCH_HINT
         );
         return ExitCode::from(error::EXIT_USAGE);
     }

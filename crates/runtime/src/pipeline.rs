@@ -1,8 +1,9 @@
-//! The following pipeline shared by `run`, `step`, `sim` and `detect --track`: perception
-//! (detector and pose on a frame, or on the window the tracker suggests) and guidance
-//! (tracker, control law and differential mixing). Time always comes from the caller: the
-//! frame's timestamp, never the wall clock, so a recording, a simulation and the live camera
-//! run the same code.
+//! The following pipeline shared by `run`, `step`, `sim`, `bench --track` and `detect
+//! --track`: perception (detector and pose on a frame, or on the window the tracker suggests)
+//! and guidance (tracker, control law and differential mixing). Time always comes from the
+//! caller (the daemon's clock when the detector takes a frame, a frame's timestamp in `step`,
+//! simulated time in `sim`), never from the wall clock here, so a recording, a simulation and
+//! the live camera run the same code.
 
 use std::time::{Duration, Instant};
 
@@ -197,16 +198,15 @@ impl Guidance {
     }
 }
 
-/// One frame in simulated time, as `step` and `sim` run it: perception in the tracker's
-/// window, the observation, the control cycle at `t`, and the shaper. Returns the look, the
-/// cycle and the duty the shaper wrote (stop before it has written any).
-pub fn lockstep(
+/// One frame's perception as the daemon's detector thread does it: the tracker's window at
+/// `t`, perception there (or on the whole frame), and the observation handed to the tracker.
+/// Returns the look and whether a window was searched.
+pub fn perceive(
     perception: &mut Perception,
     guidance: &mut Guidance,
-    shaper: &mut Shaper,
     view: &GrayView<'_>,
     t: Duration,
-) -> Result<(Look, Cycle, DifferentialCommand), Error> {
+) -> Result<(Look, bool), Error> {
     let region = guidance
         .tracker_mut()
         .region(t, view.width(), view.height());
@@ -214,6 +214,20 @@ pub fn lockstep(
     if let Some(seen) = &look.seen {
         guidance.observe(seen, t);
     }
+    Ok((look, region.is_some()))
+}
+
+/// One frame in simulated time, as `step` and `sim` run it: [`perceive`], the control cycle
+/// at `t`, and the shaper. Returns the look, the cycle and the duty the shaper wrote (stop
+/// before it has written any).
+pub fn lockstep(
+    perception: &mut Perception,
+    guidance: &mut Guidance,
+    shaper: &mut Shaper,
+    view: &GrayView<'_>,
+    t: Duration,
+) -> Result<(Look, Cycle, DifferentialCommand), Error> {
+    let (look, _) = perceive(perception, guidance, view, t)?;
     let cycle = guidance.cycle(t);
     shaper.step(cycle.command, t);
     let duty = shaper.last_written().unwrap_or(DifferentialCommand::STOP);

@@ -79,7 +79,8 @@ pub struct Settings {
 /// (`follower train` makes it again).
 pub const BUILTIN_MODEL: &[u8] = include_bytes!("../../../config/circle-classifier.bin");
 
-/// Loads the classifier from `path`, or the built-in model; a bad file is a usage error.
+/// Loads the classifier from `path`, or the built-in model; a bad file is an
+/// [`Error::Invalid`] naming it.
 pub fn load_classifier(path: Option<&Path>) -> Result<Classifier, Error> {
     let (bytes, name) = match path {
         Some(p) => (
@@ -233,7 +234,8 @@ impl Settings {
         let [k1, k2] = self.distortion;
         let camera = CameraModel::new(self.intrinsics(width, height), k1, k2);
         camera.validate(width, height).map_err(|mut e| {
-            e.key.push_str(" (from --k1/--k2 or the config's [camera])");
+            e.problem
+                .push_str(" (from --k1/--k2 or the config's [camera])");
             Error::from(e)
         })?;
         Ok(PoseEstimator::new(
@@ -243,8 +245,9 @@ impl Settings {
         )?)
     }
 
-    /// `[motors]` built for the Pi's PWM pin `layout`: a problem is a usage error naming its
-    /// key (every motor path checks the section this way before a motor is touched).
+    /// `[motors]` built for the Pi's PWM pin `layout`: a problem is an [`Error::Invalid`]
+    /// naming its key (every motor path checks the section this way before a motor is
+    /// touched).
     pub fn motor_setup(&self, layout: PwmLayout) -> Result<MotorSetup, Error> {
         Ok(self.motors.build(layout)?)
     }

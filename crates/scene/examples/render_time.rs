@@ -1,6 +1,6 @@
 //! Times the renderer on typical 640 x 480 frames (run with `--release`).
 //!
-//! `cargo run --release -p follower-sim --example render_time`
+//! `cargo run --release -p follower-scene --example render_time`
 
 use std::time::Instant;
 

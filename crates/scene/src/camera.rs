@@ -53,7 +53,7 @@ impl Camera {
         }
     }
 
-    /// The intrinsics as the detector crate spells them.
+    /// The intrinsics as `follower-core` spells them (the type the detector and the pose use).
     pub fn intrinsics(&self) -> Intrinsics {
         Intrinsics {
             fx: self.fx,

@@ -67,6 +67,23 @@ impl MarkerPose {
         }
     }
 
+    /// At `distance_m`, facing the camera, with its anchor on the ray of `camera`'s pixel
+    /// (`u`, `v`): from the bearing and elevation convention above, `u = cx + fx tan(b)` and
+    /// `v = cy - fy tan(el) / cos(b)`.
+    ///
+    /// ```
+    /// use follower_scene::{Camera, MarkerPose};
+    /// let cam = Camera::default();
+    /// let pose = MarkerPose::at_pixel(&cam, 1.5, 500.0, 100.0);
+    /// let p = cam.project(pose.translation()).unwrap();
+    /// assert!((p[0] - 500.0).abs() < 1e-9 && (p[1] - 100.0).abs() < 1e-9);
+    /// ```
+    pub fn at_pixel(camera: &super::Camera, distance_m: f64, u: f64, v: f64) -> Self {
+        let b = ((u - camera.cx) / camera.fx).atan();
+        let el = (-(v - camera.cy) * b.cos() / camera.fy).atan();
+        Self::at(distance_m, b.to_degrees(), el.to_degrees())
+    }
+
     /// The pose whose anchor is at the camera-frame point `t_m`, with the given orientation.
     pub fn from_translation(t_m: [f64; 3], yaw_deg: f64, pitch_deg: f64, roll_deg: f64) -> Self {
         let d = math::norm(t_m);

@@ -10,7 +10,7 @@
 //! An absent marker is written with `"present": false` and `"center_px": null` (and null
 //! distance, bearing and tilt, no circles). Reading accepts every form in use: `null`, a
 //! missing key (eval-dev leaves the keys out when the marker is absent), `[x, y]`, and
-//! `[null, null]` (what `follower render` once wrote; a pair with any null is no point).
+//! `[null, null]` (a pair with any null is no point).
 //!
 //! ```
 //! use follower_scene::truth_line::TruthLine;
@@ -75,8 +75,10 @@ pub struct TruthLine {
 /// One circle of a [`TruthLine`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CircleTruthLine {
-    /// "TL", "TR", "BR" or "BL".
-    pub id: String,
+    /// "TL", "TR", "BR" or "BL" (`None` when a hand-written line leaves it out: the circle
+    /// still counts for scoring candidates, it just has no role).
+    #[serde(default)]
+    pub id: Option<String>,
     /// Centre of the projected circle, pixels.
     #[serde(default, deserialize_with = "point")]
     pub center_px: Option<[f64; 2]>,
@@ -124,7 +126,7 @@ impl TruthLine {
                 .iter()
                 .filter_map(|c| {
                     Some(CircleTruthLine {
-                        id: c.role?.name().to_string(),
+                        id: Some(c.role?.name().to_string()),
                         center_px: rounded_point(c.center_px),
                         diameter_px: round(c.diameter_px, PX_DECIMALS),
                         visible: c.visible,
@@ -152,7 +154,7 @@ impl TruthLine {
 
     /// The circle named `id` ("TL", ...), if the line has it.
     pub fn circle(&self, id: &str) -> Option<&CircleTruthLine> {
-        self.circles.iter().find(|c| c.id == id)
+        self.circles.iter().find(|c| c.id.as_deref() == Some(id))
     }
 }
 

@@ -56,6 +56,9 @@ use crate::Error;
 use control::{ControlLoop, Counts, Latencies};
 use notify::Notifier;
 
+/// The camera a live run opens unless told otherwise.
+pub const DEFAULT_SOURCE: &str = "v4l:/dev/video0";
+
 /// How `follower run` was asked to run (the command line's options, as plain values).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunOptions {
@@ -81,7 +84,7 @@ impl Default for RunOptions {
             frames: None,
             motor_log: None,
             looping: false,
-            source: "v4l:/dev/video0".to_owned(),
+            source: DEFAULT_SOURCE.to_owned(),
         }
     }
 }

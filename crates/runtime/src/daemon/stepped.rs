@@ -38,7 +38,7 @@ use follower_motor::guard_core::{GuardAction, GuardCore};
 use follower_motor::{DifferentialCommand, MotorDriver, MotorError};
 
 use super::control::ControlLoop;
-use super::{look_at, Daemon, Finished, Seams, Summary};
+use super::{capture_failed, look_at, Daemon, Finished, Seams, Summary};
 use crate::clock::{Clock, FakeClock};
 use crate::pipeline::{Perception, Seen};
 use crate::Error;
@@ -305,7 +305,7 @@ impl Stepper {
             self.capture.is_some() && self.next.is_none() && self.busy.is_none();
         if detector_finished {
             let ended_by = match &self.capture {
-                Some(Err(_)) => "camera error",
+                Some(c) if capture_failed(c) => "camera error",
                 _ => "end of recording",
             };
             self.end(ended_by, None);

@@ -16,8 +16,8 @@ pub struct Case {
 }
 
 impl Case {
-    /// The 96 mm marker at `pose`, sharp, seed 1; `_name` labels the case at the call site.
-    pub fn marker(_name: impl Into<String>, pose: MarkerPose) -> Self {
+    /// The 96 mm marker at `pose`, sharp, seed 1.
+    pub fn marker(pose: MarkerPose) -> Self {
         Self {
             pose,
             effects: Effects::none(),
@@ -55,8 +55,5 @@ impl Case {
 /// camera at `distance_m`, facing the camera; from the pose convention of
 /// `follower_scene::pose`: `u = cx + fx tan(b)`, `v = cy - fy tan(el) / cos(b)`.
 pub fn pose_at_pixel(distance_m: f64, u: f64, v: f64) -> MarkerPose {
-    let cam = Camera::default();
-    let b = ((u - cam.cx) / cam.fx).atan();
-    let el = (-(v - cam.cy) * b.cos() / cam.fy).atan();
-    MarkerPose::at(distance_m, b.to_degrees(), el.to_degrees())
+    MarkerPose::at_pixel(&Camera::default(), distance_m, u, v)
 }
