@@ -9,13 +9,15 @@
 //! (`sim_gpioN/value`), never asked of the daemon.
 //!
 //! Scenarios: `cameras` lists vivid's formats; `record` writes frames from vivid that
-//! `run --dry-run --frames` replays; `run` streams and drives the lines in the search turn
+//! `run --dry-run --frames` replays; `formats` and `error-injection` open the capture
+//! library's V4L2 source directly (module [`capture`]); `run` streams and drives the lines in the search turn
 //! (direction pattern and PWM duty measured); `camera-loss` unbinds vivid mid-run, measures
 //! how long the lines take to reach their stop levels, rebinds it and waits for the daemon to
 //! drive them again; `sigterm` measures how long the lines take to reach their stop levels
 //! while the daemon still holds them. Each scenario prints one `VM-RESULT {json}` line on the
 //! console; the last line is `VM-VERDICT PASS` or `VM-VERDICT FAIL`, then the guest powers off.
 
+mod capture;
 mod lines;
 mod sys;
 
@@ -94,6 +96,8 @@ fn suite() -> Result<bool> {
     let mut results = Results { all_ok: true };
     results.report("cameras", cameras());
     results.report("record", record());
+    results.report("formats", capture::formats());
+    results.report("error-injection", capture::error_injection());
     let config = write_config(&chip.dev)?;
     let lines = SimLines::open(&chip.sysfs)?;
     match start_daemon(&config) {
