@@ -430,6 +430,11 @@ def main():
     results = []
     verdict = None
     for line in text.splitlines():
+        # The guest's output can share a console line with a kernel message or an escape
+        # sequence ANSI misses, before it: a marker counts wherever it starts in the line.
+        at = min((i for i in (line.find(m) for m in ("VM-RESULT ", "VM-VERDICT ", "VM-ERROR "))
+                  if i >= 0), default=0)
+        line = line[at:]
         if line.startswith("VM-RESULT "):
             try:
                 results.append(json.loads(line[len("VM-RESULT "):]))
