@@ -41,6 +41,9 @@ LIST_MAX_AGE_S = 24 * 3600
 # The modules the guest needs (their dependencies are looked up).
 MODULES = ["vivid", "gpio-sim"]
 MODULE_PARAMS = {"vivid": "n_devs=1 node_types=0x1"}
+# The scenarios tests/vm/src/main.rs reports, in its order (and "boot", from its start).
+EXPECTED_SCENARIOS = ("boot", "cameras", "record", "formats", "error-injection", "run",
+                      "camera-loss", "sigterm")
 
 
 def log(msg):
@@ -445,6 +448,13 @@ def main():
             verdict = line.split()[1]
         elif line.startswith("VM-ERROR "):
             print(line, flush=True)
+    # Every scenario the guest runs must report: one whose line never reached the console
+    # (a crash mid-scenario, a garbled line) fails the suite like a failed one.
+    seen = {r.get("scenario") for r in results}
+    for name in EXPECTED_SCENARIOS:
+        if name not in seen:
+            results.append({"scenario": name, "ok": False, "missing": True})
+            print(f"vm: no VM-RESULT line for scenario {name!r}", file=sys.stderr, flush=True)
     summary = {
         "kernel": kver, "qemu_exit": code, "boot_wall_s": round(wall, 2),
         "fetch_s": round(t_fetched - t_start, 2), "build_s": round(t_built - t_fetched, 2),
