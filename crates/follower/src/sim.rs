@@ -121,11 +121,7 @@ pub fn camera(setup: &Settings) -> Camera {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    follower_core::stats::summarize(v).map_or(0.0, |s| s.median)
 }
 
 fn sample(truth: &Truth, dt_s: f64, tracked: bool, detected: bool) -> Sample {

@@ -5,14 +5,9 @@
 
 use std::time::{Duration, Instant};
 
+use follower_core::stats::{summarize, Summary};
 use follower_motor::mock::MockDriver;
 use follower_motor::{DifferentialCommand, GuardConfig, MotorGuard};
-
-fn percentile(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let i = ((v.len() as f64 - 1.0) * p).round() as usize;
-    v[i]
-}
 
 fn wait_len(log: &follower_motor::mock::MockLog, n: usize) -> Result<(), String> {
     let until = Instant::now() + Duration::from_secs(10);
@@ -57,15 +52,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         late_ms.push(stop - sent - timeout.as_secs_f64() * 1000.0);
     }
     drop(guard);
+    let none = Summary {
+        median: f64::NAN,
+        p99: f64::NAN,
+        p999: f64::NAN,
+        mean: f64::NAN,
+        min: f64::NAN,
+        max: f64::NAN,
+    };
+    let latency = summarize(&mut latency_us).unwrap_or(none);
+    let late = summarize(&mut late_ms).unwrap_or(none);
     println!(
         "{{\"commands\": {}, \"write_latency_median_us\": {:.1}, \"write_latency_p99_us\": {:.1}, \
          \"deadman_trials\": {}, \"deadman_after_timeout_median_ms\": {:.2}, \"deadman_after_timeout_max_ms\": {:.2}}}",
         latency_us.len(),
-        percentile(&mut latency_us, 0.5),
-        percentile(&mut latency_us, 0.99),
+        latency.median,
+        latency.p99,
         late_ms.len(),
-        percentile(&mut late_ms, 0.5),
-        percentile(&mut late_ms, 1.0),
+        late.median,
+        late.max,
     );
     Ok(())
 }
