@@ -3,7 +3,9 @@
 //! [`LatestFrame`] is a one-frame slot: the producer [`publish`](LatestFrame::publish)es each
 //! new frame over whatever is there, the consumer [`take`](LatestFrame::take)s the newest one.
 //! There is no queue, so a slow consumer never sees stale frames piling up; each frame
-//! overwritten before it was taken is counted ([`LatestFrame::dropped`]).
+//! overwritten before it was taken is counted ([`LatestFrame::dropped`]), and so is each frame
+//! the producer could not read ([`LatestFrame::count_unreadable`]): a frame that never reached
+//! the consumer is a dropped frame either way.
 //!
 //! Nothing is copied or allocated per frame: both sides hand in a buffer and get the slot's
 //! buffer back (a swap of `Vec`s under a mutex), so three buffers circulate between the
@@ -126,9 +128,16 @@ impl LatestFrame {
         self.lock().published
     }
 
-    /// Frames overwritten before the consumer took them.
+    /// Frames that never reached the consumer: overwritten before it took them, or counted
+    /// unreadable by the producer.
     pub fn dropped(&self) -> u64 {
         self.lock().dropped
+    }
+
+    /// Counts one frame the producer could not read (a corrupt or truncated frame it skipped)
+    /// as dropped.
+    pub fn count_unreadable(&self) {
+        self.lock().dropped += 1;
     }
 }
 
@@ -159,7 +168,7 @@ impl CaptureThread {
                 match source.read_into(&mut buffer) {
                     Ok(()) => thread_slot.publish(&mut buffer),
                     Err(e) if e.is_end_of_stream() => break Ok(()),
-                    Err(e) if e.is_frame_error() => {}
+                    Err(e) if e.is_frame_error() => thread_slot.count_unreadable(),
                     Err(e) => break Err(e),
                 }
             };
@@ -306,5 +315,40 @@ mod tests {
         assert_eq!(last, Some(49), "the last frame is never lost");
         assert_eq!(slot.published(), 50);
         t.stop().unwrap();
+    }
+
+    /// Every third read is a truncated frame.
+    struct Flaky(Counter);
+
+    impl FrameSource for Flaky {
+        fn read_into(&mut self, frame: &mut Frame) -> Result<(), CaptureError> {
+            if self.0.n % 3 == 2 && self.0.n != self.0.end {
+                self.0.n += 1;
+                return Err(CaptureError::FrameSize {
+                    expected: 4,
+                    got: 1,
+                });
+            }
+            self.0.read_into(frame)
+        }
+    }
+
+    #[test]
+    fn unreadable_frames_are_skipped_and_counted_as_dropped() {
+        let t = CaptureThread::spawn(Flaky(Counter { n: 0, end: 9 }));
+        let slot = Arc::clone(t.slot());
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        while !slot.is_closed() {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "the source never ended"
+            );
+            std::thread::yield_now();
+        }
+        t.stop().unwrap();
+        // Reads 2, 5 and 8 failed; 0, 1, 3, 4, 6 and 7 were published, and every published
+        // frame but the last was overwritten (nothing took them).
+        assert_eq!(slot.published(), 6);
+        assert_eq!(slot.dropped(), 3 + 5);
     }
 }
