@@ -164,10 +164,10 @@ pub fn bridge(setup: &Settings, input: &mut impl Read, out: &mut impl Write) -> 
     }
 }
 
+/// Writes `line` and a newline straight into `out` (no buffer per frame) and flushes.
 fn write_line(out: &mut impl Write, line: &StepLine) -> Result<(), Error> {
-    let mut text = serde_json::to_vec(line).map_err(|e| Error::output(e.into()))?;
-    text.push(b'\n');
-    out.write_all(&text).map_err(Error::output)?;
+    serde_json::to_writer(&mut *out, line).map_err(|e| Error::output(e.into()))?;
+    out.write_all(b"\n").map_err(Error::output)?;
     out.flush().map_err(Error::output)
 }
 

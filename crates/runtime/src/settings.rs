@@ -40,6 +40,50 @@ pub struct Overrides {
     pub classifier_model: Option<PathBuf>,
 }
 
+/// One override's check: its flag, its value, the test it must pass, what it must be.
+type OverrideCheck<'a> = (&'a str, Option<f64>, fn(f64) -> bool, &'a str);
+
+impl Overrides {
+    /// Every override that is out of range, named by its flag.
+    pub fn issues(&self) -> Vec<ConfigIssue> {
+        use crate::config::MAX_MARKER_SIZE_M;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let marker =
+            format!("the marker's side in metres, above 0 and at most {MAX_MARKER_SIZE_M}");
+        let checks: [OverrideCheck<'_>; 7] = [
+            (
+                "--fx",
+                self.fx,
+                positive,
+                "a positive focal length in pixels",
+            ),
+            (
+                "--fy",
+                self.fy,
+                positive,
+                "a positive focal length in pixels",
+            ),
+            ("--cx", self.cx, f64::is_finite, "a finite number of pixels"),
+            ("--cy", self.cy, f64::is_finite, "a finite number of pixels"),
+            ("--k1", self.k1, f64::is_finite, "a finite number"),
+            ("--k2", self.k2, f64::is_finite, "a finite number"),
+            (
+                "--marker-size",
+                self.marker_size_m,
+                |m| m.is_finite() && m > 0.0 && m <= MAX_MARKER_SIZE_M,
+                &marker,
+            ),
+        ];
+        let mut problems = Vec::new();
+        for (flag, value, ok, what) in checks {
+            if let Some(v) = value.filter(|&v| !ok(v)) {
+                problems.push(ConfigIssue::new(flag, format!("must be {what}, got {v}")));
+            }
+        }
+        problems
+    }
+}
+
 /// Everything the commands need to turn frames into detections, poses and motor commands.
 #[derive(Clone, Debug)]
 pub struct Settings {
@@ -140,11 +184,20 @@ impl Settings {
             (None, Some(p)) => Some(p.clone()),
             (None, None) => None,
         };
-        let classifier = if enabled {
-            Some(load_classifier(model_path.as_deref())?)
-        } else {
-            None
+        // Every override's problem is reported, with the model file's if it cannot be loaded.
+        let mut problems = args.issues();
+        let classifier = match enabled.then(|| load_classifier(model_path.as_deref())) {
+            Some(Ok(c)) => Some(c),
+            Some(Err(Error::Invalid(issues))) => {
+                problems.extend(issues);
+                None
+            }
+            Some(Err(e)) => return Err(e),
+            None => None,
         };
+        if !problems.is_empty() {
+            return Err(Error::Invalid(problems));
+        }
         let setup = Settings {
             classifier,
             detector,
@@ -165,45 +218,7 @@ impl Settings {
             capture: config.capture,
             control_rate_hz: config.control_rate_hz,
         };
-        let mut problems = Vec::new();
-        for (flag, v) in [("--fx", args.fx), ("--fy", args.fy)] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    problems.push(ConfigIssue::new(
-                        flag,
-                        format!("must be a positive focal length in pixels, got {v}"),
-                    ));
-                }
-            }
-        }
-        for (flag, v) in [
-            ("--cx", args.cx),
-            ("--cy", args.cy),
-            ("--k1", args.k1),
-            ("--k2", args.k2),
-        ] {
-            if let Some(v) = v {
-                if !v.is_finite() {
-                    problems.push(ConfigIssue::new(
-                        flag,
-                        format!("must be a finite number of pixels, got {v}"),
-                    ));
-                }
-            }
-        }
-        if let Some(m) = args.marker_size_m {
-            if !(m.is_finite() && m > 0.0) {
-                problems.push(ConfigIssue::new(
-                    "--marker-size",
-                    format!("must be the marker's side in metres, above 0, got {m}"),
-                ));
-            }
-        }
-        if problems.is_empty() {
-            Ok(setup)
-        } else {
-            Err(Error::Invalid(problems))
-        }
+        Ok(setup)
     }
 
     /// The settings of the configuration file at `config` (or the defaults), with no
@@ -263,5 +278,31 @@ impl Settings {
                 *warned = true;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_bad_override_is_named_with_an_unloadable_model() {
+        let args = Overrides {
+            fx: Some(0.0),
+            k1: Some(f64::NAN),
+            marker_size_m: Some(50.0),
+            classifier: Some(true),
+            classifier_model: Some(PathBuf::from("/nonexistent/model.bin")),
+            ..Overrides::default()
+        };
+        let Err(Error::Invalid(issues)) = Settings::new(Config::default(), None, &args) else {
+            panic!("bad overrides must be refused");
+        };
+        let keys: Vec<&str> = issues.iter().map(|i| i.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            ["--fx", "--k1", "--marker-size", "/nonexistent/model.bin"]
+        );
+        assert!(Overrides::default().issues().is_empty());
     }
 }
