@@ -21,9 +21,9 @@ use crate::output::JsonLines;
 use crate::report::{ErrorLine, FrameLine};
 use follower_runtime::pipeline::{observation, Perception};
 
-/// Frame interval assumed for `--track` when the frames carry no timestamps.
-pub const NOMINAL_INTERVAL: Duration =
-    Duration::from_nanos(1_000_000_000 / crate::inputs::DEFAULT_FPS as u64);
+/// Frame interval assumed for `--track` when the frames carry no timestamps (the recordings'
+/// own default: a 30 fps frame period).
+pub const NOMINAL_INTERVAL: Duration = follower_capture::files::DEFAULT_FRAME_INTERVAL;
 
 /// Runs `follower detect`.
 pub fn run(args: &DetectArgs) -> Result<(), CliError> {

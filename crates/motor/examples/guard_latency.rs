@@ -5,7 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use follower_core::stats::{summarize, Summary};
+use follower_core::stats::summarize;
 use follower_motor::mock::MockDriver;
 use follower_motor::{DifferentialCommand, GuardConfig, MotorGuard};
 
@@ -52,16 +52,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         late_ms.push(stop - sent - timeout.as_secs_f64() * 1000.0);
     }
     drop(guard);
-    let none = Summary {
-        median: f64::NAN,
-        p99: f64::NAN,
-        p999: f64::NAN,
-        mean: f64::NAN,
-        min: f64::NAN,
-        max: f64::NAN,
-    };
-    let latency = summarize(&mut latency_us).unwrap_or(none);
-    let late = summarize(&mut late_ms).unwrap_or(none);
+    let latency = summarize(&mut latency_us).ok_or("no command was written")?;
+    let late = summarize(&mut late_ms).ok_or("no dead-man trial stopped the motors")?;
     println!(
         "{{\"commands\": {}, \"write_latency_median_us\": {:.1}, \"write_latency_p99_us\": {:.1}, \
          \"deadman_trials\": {}, \"deadman_after_timeout_median_ms\": {:.2}, \"deadman_after_timeout_max_ms\": {:.2}}}",

@@ -76,9 +76,7 @@ impl ClosedLoop {
         marker_side_m: f64,
     ) -> Result<Self, SimError> {
         scenario.validate()?;
-        camera
-            .validate()
-            .map_err(|e| SimError::new(e.key, e.problem))?;
+        camera.validate()?;
         if !(marker_side_m.is_finite() && marker_side_m > 0.0) {
             return Err(SimError::new(
                 "marker_side_m",

@@ -114,15 +114,7 @@ pub struct Metrics {
 impl Metrics {
     /// The same metrics with every number rounded to `decimals` places (for printing).
     pub fn rounded(&self, decimals: i32) -> Metrics {
-        let scale = 10f64.powi(decimals);
-        let r = |x: f64| {
-            let v = (x * scale).round() / scale;
-            if v.is_finite() {
-                v + 0.0
-            } else {
-                x
-            }
-        };
+        let r = |x: f64| follower_core::stats::round(x, decimals).unwrap_or(x);
         Metrics {
             scenario: self.scenario.clone(),
             duration_s: r(self.duration_s),

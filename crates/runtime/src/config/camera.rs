@@ -13,8 +13,8 @@ pub const DEFAULT_FOCAL_PX: f64 = 604.0;
 pub const DEFAULT_WIDTH: usize = 640;
 /// Default frame height of `[camera]`.
 pub const DEFAULT_HEIGHT: usize = 480;
-/// Largest frame side accepted in `[camera]`.
-pub const MAX_SIDE: i64 = 16384;
+/// Largest frame side accepted in `[camera]`: the detector's own limit.
+pub const MAX_SIDE: i64 = follower_detector::MAX_SIDE as i64;
 /// Largest marker side accepted, metres.
 pub const MAX_MARKER_SIZE_M: f64 = 10.0;
 

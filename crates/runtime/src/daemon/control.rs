@@ -35,7 +35,6 @@ pub const LATENCY_WINDOW: usize = 1 << 16;
 #[derive(Clone, Debug, Default)]
 pub struct Latencies {
     recent: Vec<f64>,
-    next: usize,
     count: u64,
     max: Option<f64>,
 }
@@ -66,9 +65,9 @@ impl Latencies {
         if self.recent.len() < LATENCY_WINDOW {
             self.recent.push(us);
         } else {
-            self.recent[self.next] = us;
+            // The oldest sample's place in the ring.
+            self.recent[(self.count % LATENCY_WINDOW as u64) as usize] = us;
         }
-        self.next = (self.next + 1) % LATENCY_WINDOW;
         self.count += 1;
         self.max = Some(self.max.map_or(us, |m| m.max(us)));
     }

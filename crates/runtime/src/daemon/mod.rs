@@ -283,12 +283,15 @@ impl Daemon {
                     notifier.ready();
                 }
                 let t = clock.now();
-                let decision = lock(&shared.control).cycle(t);
+                // One lock for the cycle: the guard's send is a channel send and never waits.
+                let mut control = lock(&shared.control);
+                let decision = control.cycle(t);
                 if let Err(e) = guard.send(decision.command) {
                     ended_by = "motor error";
                     return Err(Error::Motor(e));
                 }
-                lock(&shared.control).sent(clock.now());
+                control.sent(clock.now());
+                drop(control);
                 decision.trace(t);
                 notifier.cycle(t, decision.since_frame);
                 if detector.is_finished() {
