@@ -38,11 +38,17 @@ pub struct RobotParams {
     pub speed_noise: f64,
     /// Steps of delay between a command and the motors acting on it.
     pub latency_frames: usize,
+    /// Deadband: a wheel given a duty of at most this magnitude does not turn (0 = none);
+    /// above it the speed grows linearly from 0 at the deadband to full at duty 1.
+    pub deadband_duty: f64,
+    /// Per-wheel speed gain (left, right): 1.0 is the nominal wheel, 1.02 a wheel 2 % faster.
+    pub wheel_gain: [f64; 2],
 }
 
 impl Default for RobotParams {
     /// The motor crate's default geometry (0.15 m wheel base, 0.5 m/s at full duty), a 0.1 s
-    /// motor time constant, 2 % speed noise and one frame of latency.
+    /// motor time constant, 2 % speed noise, one frame of latency, no deadband and equal
+    /// wheels.
     fn default() -> Self {
         Self {
             wheel_base_m: 0.15,
@@ -50,6 +56,8 @@ impl Default for RobotParams {
             time_constant_s: 0.1,
             speed_noise: 0.02,
             latency_frames: 1,
+            deadband_duty: 0.0,
+            wheel_gain: [1.0, 1.0],
         }
     }
 }
@@ -78,6 +86,20 @@ impl RobotParams {
                 format!("must be in 0..=1, got {}", self.speed_noise),
             ));
         }
+        if !(self.deadband_duty.is_finite() && (0.0..1.0).contains(&self.deadband_duty)) {
+            return Err(SimError::new(
+                "robot.deadband_duty",
+                format!("must be in 0..1, got {}", self.deadband_duty),
+            ));
+        }
+        for g in self.wheel_gain {
+            if !(g.is_finite() && (0.1..=10.0).contains(&g)) {
+                return Err(SimError::new(
+                    "robot.wheel_gain",
+                    format!("each gain must be in 0.1..=10, got {g}"),
+                ));
+            }
+        }
         if self.latency_frames > 1000 {
             return Err(SimError::new(
                 "robot.latency_frames",
@@ -103,6 +125,17 @@ fn gaussian(rng: &mut Pcg64) -> f64 {
     let u1: f64 = rng.gen_range(f64::EPSILON..1.0);
     let u2: f64 = rng.gen::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// The share of full speed a duty gives past a deadband: 0 up to `deadband`, then linear to
+/// 1 at duty 1 (with the duty's sign).
+fn effective_duty(duty: f64, deadband: f64) -> f64 {
+    let magnitude = duty.abs();
+    if magnitude <= deadband {
+        0.0
+    } else {
+        duty.signum() * (magnitude - deadband) / (1.0 - deadband)
+    }
 }
 
 impl Robot {
@@ -169,8 +202,8 @@ impl Robot {
         } else {
             1.0
         };
-        for (v, duty) in self.wheel_m_s.iter_mut().zip(applied) {
-            let mut target = duty * p.max_wheel_speed_m_s;
+        for ((v, duty), gain) in self.wheel_m_s.iter_mut().zip(applied).zip(p.wheel_gain) {
+            let mut target = effective_duty(duty, p.deadband_duty) * gain * p.max_wheel_speed_m_s;
             if p.speed_noise > 0.0 && duty != 0.0 {
                 target *= 1.0 + p.speed_noise * gaussian(&mut self.rng);
             }
@@ -252,6 +285,36 @@ mod tests {
         }
         let p = r.pose();
         assert!(p.x.abs() < 0.01 && (p.y - 0.8).abs() < 0.01, "{p:?}");
+    }
+
+    #[test]
+    fn a_deadband_and_unequal_wheels_shape_the_speed() {
+        let params = RobotParams {
+            time_constant_s: 0.0,
+            deadband_duty: 0.1,
+            wheel_gain: [0.9, 1.1],
+            ..quiet()
+        };
+        let mut r = Robot::new(params, Pose2::new(0.0, 0.0, 0.0), 1).unwrap();
+        r.step(0.1, -0.1, 0.01);
+        assert_eq!(r.wheel_speeds(), [0.0, 0.0]);
+        // Duty 0.55 is half-way from the deadband to full: half speed, times each gain.
+        r.step(0.55, -0.55, 0.01);
+        let [left, right] = r.wheel_speeds();
+        assert!((left - 0.5 * 0.9 * 0.5).abs() < 1e-12, "{left}");
+        assert!((right + 0.5 * 1.1 * 0.5).abs() < 1e-12, "{right}");
+        for bad in [
+            RobotParams {
+                deadband_duty: 1.0,
+                ..quiet()
+            },
+            RobotParams {
+                wheel_gain: [1.0, f64::NAN],
+                ..quiet()
+            },
+        ] {
+            assert!(Robot::new(bad, Pose2::new(0.0, 0.0, 0.0), 1).is_err());
+        }
     }
 
     #[test]

@@ -68,6 +68,10 @@ pub struct RobotSection {
     pub speed_noise: Option<f64>,
     /// Command latency, frames [default: 1].
     pub latency_frames: Option<usize>,
+    /// Motor deadband, duty [default: 0].
+    pub deadband_duty: Option<f64>,
+    /// Per-wheel speed gain (left, right) [default: (1, 1)].
+    pub wheel_gain: Option<[f64; 2]>,
     /// Camera ahead of the axle, metres [default: 0.08].
     pub camera_forward_m: Option<f64>,
     /// Camera height above the floor, metres [default: 0.25].
@@ -307,6 +311,8 @@ impl Scenario {
             time_constant_s: r.time_constant_s.unwrap_or(d.time_constant_s),
             speed_noise: r.speed_noise.unwrap_or(d.speed_noise),
             latency_frames: r.latency_frames.unwrap_or(d.latency_frames),
+            deadband_duty: r.deadband_duty.unwrap_or(d.deadband_duty),
+            wheel_gain: r.wheel_gain.unwrap_or(d.wheel_gain),
         }
     }
 
