@@ -459,6 +459,11 @@ fn recover_missing(
         // Blur greys a circle's centre the more, the smaller the circle: the seen circles
         // tell how much (each one's contrast against the darkest's), and a smaller missing
         // circle is expected greyer in proportion to its size.
+        // Judged against the paper round it, not the seen circles' paper: a shadow edge
+        // across the marker darkens paper and ink alike on one side, and leaves the circle
+        // there out of the candidates (its shadowed paper falls below a threshold taken
+        // from the lit side).
+        let (ink, paper) = local_levels(img, hom, role, (ink, paper))?;
         let depth = expected_depth(h, role);
         if img.sample(pred[0], pred[1])? > paper - 0.5 * depth * (paper - ink) {
             return None;
@@ -476,6 +481,74 @@ fn recover_missing(
         edge.recovered = true;
     }
     Some(edge)
+}
+
+/// Least share of the seen circles' paper level the paper round a missing circle may keep:
+/// a shadow leaves 20 % of the light or more; darker than that is not the marker's paper.
+const MIN_LOCAL_LIGHT: f64 = 0.2;
+
+/// Paper round a missing circle keeping more than this share of the seen circles' paper
+/// level is not in a shadow: blur and vignetting darken a ring that much, and the seen
+/// levels judge the circle.
+const MAX_SHADOW_LIGHT: f64 = 0.8;
+
+/// Largest spread, as a share of the local paper-to-ink contrast, between the second darkest point
+/// of a missing circle's ring and the ring's lower quartile for the ring to count as
+/// shadowed paper.
+const MAX_RING_SPREAD: f64 = 0.35;
+
+/// Ink and paper levels at the missing circle `role`: the paper is the lower quartile of 16
+/// points on a ring 0.4 units outside the circle (on the marker's paper, clear of every
+/// other circle), and the ink is the seen circles' ink scaled by the same light. The lower
+/// quartile, not the median, so that a circle a shadow edge cuts in two is measured against
+/// its shadowed paper: its lit paper is then above the midpoint too, and only its ink is
+/// dark. The seen levels where the ring is mostly out of view or not clearly darker than them.
+fn local_levels(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    role: Role,
+    (ink, paper): (f64, f64),
+) -> Option<(f64, f64)> {
+    const RING: usize = 16;
+    let rho = role.diameter() / 2.0 + 0.4;
+    let c = role.center();
+    let mut ring = [0.0f64; RING];
+    let mut n = 0;
+    for k in 0..RING {
+        let t = k as f64 * 2.0 * PI / RING as f64;
+        let u = [c[0] + rho * t.cos(), c[1] + rho * t.sin()];
+        // Half a unit clear of the paper's edge, where a print without margin meets the
+        // background and blur darkens it.
+        if !(0.5..=7.5).contains(&u[0]) || !(0.5..=7.5).contains(&u[1]) {
+            continue;
+        }
+        let q = apply_h(hom, u);
+        if let Some(v) = img.sample(q[0], q[1]) {
+            ring[n] = v;
+            n += 1;
+        }
+    }
+    if n < RING / 3 {
+        return Some((ink, paper));
+    }
+    let ring = &mut ring[..n];
+    ring.sort_unstable_by(f64::total_cmp);
+    let local = ring[n / 4];
+    let light = local / paper.max(1.0);
+    if light > MAX_SHADOW_LIGHT {
+        return Some((ink, paper));
+    }
+    let local_ink = ink * light;
+    if light < MIN_LOCAL_LIGHT || !is_positive(local - local_ink) {
+        return None;
+    }
+    // Shadowed paper is even: its darkest ring points (but one: the paper edge may darken
+    // one where the print has no margin) lie close to the quartile. A ring
+    // that spreads (texture or noise round a phantom) keeps the seen levels.
+    if ring[1] < local - MAX_RING_SPREAD * (local - local_ink) {
+        return Some((ink, paper));
+    }
+    Some((local_ink, local))
 }
 
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective

@@ -123,12 +123,30 @@ fn light_shadow_edges_across_the_marker() {
     check("light shadows", &shadow_cases(0.7, 0.7, 1210));
 }
 
+/// The hard shadow whose edge crosses three circles of the 1 m marker: only its largest
+/// circle is left a candidate, too few for a hypothesis.
+const THREE_CIRCLES_CUT: &str = "1 m shadow across circles";
+
 #[test]
-#[ignore = "detector finding: a hard shadow edge leaving 45 % of the light (30 % for the deep \
-            one) across the marker: not found, the shadowed circles missing from the \
-            candidates"]
 fn hard_shadow_edges_across_the_marker() {
-    check("hard shadows", &shadow_cases(0.45, 0.3, 1200));
+    // A circle the shadow's edge cuts, or whose shadowed paper merges with it in the
+    // threshold, is recovered where the map puts it, against the paper round it.
+    let cases: Vec<Case> = shadow_cases(0.45, 0.3, 1200)
+        .into_iter()
+        .filter(|c| !c.name.contains(THREE_CIRCLES_CUT))
+        .collect();
+    check("hard shadows", &cases);
+}
+
+#[test]
+#[ignore = "detector finding: a hard shadow edge (45 % of the light) across three circles of a \
+            1 m marker leaves only the largest one a candidate"]
+fn a_hard_shadow_edge_across_three_circles() {
+    let cases: Vec<Case> = shadow_cases(0.45, 0.3, 1200)
+        .into_iter()
+        .filter(|c| c.name.contains(THREE_CIRCLES_CUT))
+        .collect();
+    check("hard shadow across three circles", &cases);
 }
 
 #[test]
