@@ -22,4 +22,4 @@ pub mod track;
 
 pub use control::{ControlConfig, ControlInput, ControlOutput, Controller, Mode, PidGains};
 pub use follower_core::ConfigIssue;
-pub use track::{Observation, Region, TrackEstimate, Tracker, TrackerConfig};
+pub use track::{Observation, Outcome, Region, TrackEstimate, TrackState, Tracker, TrackerConfig};
