@@ -18,7 +18,9 @@
 //!   [`Tracker::estimate`] has nothing for the robot to act on.
 //! - **An established track is moved** only by detections inside its gate: centre within
 //!   [`GATE_SIGMAS`] of the prediction (Mahalanobis distance over both image axes) and
-//!   distance within as many standard deviations of the predicted distance. A detection
+//!   distance within as many standard deviations of the predicted distance, or within
+//!   [`CONSISTENT_RATIO`] of it (the marker coming closer or going away faster than the
+//!   filter's model: the filters restart at the detection). A detection
 //!   outside the gate below `start_confidence` is dropped ([`Outcome::Rejected`]); a
 //!   confident one is tentative, and replaces the track only once confirmed like a new one
 //!   (or starts a track once the old one is lost). A phantom that appears while the real
@@ -337,12 +339,25 @@ pub struct Tracker {
 /// moves the track only through confirmation.
 pub const GATE_SIGMAS: f64 = 6.0;
 
+/// Where an observation falls against the live track's prediction.
+enum Gate {
+    /// Inside the gate: the track takes it in.
+    Inside,
+    /// The centre inside the gate, the distance beyond it but within [`CONSISTENT_RATIO`]
+    /// of the prediction: the same target accelerating in range faster than the model
+    /// allows (the track restarts at it, so the filter does not lag behind).
+    Jump,
+    /// Not the tracked target, as far as this frame tells.
+    Outside,
+}
+
 /// Two detections agree (for confirmation) when their centres are within this many marker
 /// sides of each other per frame between them...
 const CONSISTENT_SIDES_PER_FRAME: f64 = 1.0;
 
-/// ...and their apparent sides and distances are within this ratio of each other.
-const CONSISTENT_RATIO: f64 = 1.3;
+/// ...and their apparent sides and distances are within this ratio of each other (also the
+/// distance consistency of the gate).
+pub const CONSISTENT_RATIO: f64 = 1.3;
 
 /// Whether `b`, `frames` frames after `a`, is the same target moving plausibly.
 fn consistent(a: &Observation, b: &Observation, frames: u64) -> bool {
@@ -418,8 +433,8 @@ impl Tracker {
         self.tentative = false;
     }
 
-    /// Whether `o` falls inside the gate of `f` predicted to `o.t`.
-    fn in_gate(&self, f: &Filters, o: &Observation) -> bool {
+    /// Where `o` falls against the gate of `f` predicted to `o.t`.
+    fn gate(&self, f: &Filters, o: &Observation) -> Gate {
         let c = &self.config;
         let dt = secs(o.t.saturating_sub(f.at));
         let (mut u, mut v, mut d) = (f.u, f.v, f.d);
@@ -429,7 +444,19 @@ impl Tracker {
         let g2 = GATE_SIGMAS * GATE_SIGMAS;
         let centre =
             u.nis(o.center_px[0], c.sigma_center_px) + v.nis(o.center_px[1], c.sigma_center_px);
-        centre <= g2 && d.nis(o.distance_m, c.sigma_distance_frac * o.distance_m) <= g2
+        if centre > g2 {
+            return Gate::Outside;
+        }
+        if d.nis(o.distance_m, c.sigma_distance_frac * o.distance_m) <= g2 {
+            return Gate::Inside;
+        }
+        let predicted = d.position().max(f64::MIN_POSITIVE);
+        let ratio = predicted.max(o.distance_m) / predicted.min(o.distance_m);
+        if ratio <= CONSISTENT_RATIO {
+            Gate::Jump
+        } else {
+            Gate::Outside
+        }
     }
 
     /// Takes `o` into `f` (predicted to its time).
@@ -522,10 +549,20 @@ impl Tracker {
             }
             return self.confirm_or_hold(o);
         };
-        if self.in_gate(&f, o) {
-            self.update(&mut f, o);
-            self.filters = Some(f);
-            return Outcome::Updated;
+        match self.gate(&f, o) {
+            Gate::Inside => {
+                self.update(&mut f, o);
+                self.filters = Some(f);
+                return Outcome::Updated;
+            }
+            Gate::Jump => {
+                let mut fresh = self.start(o);
+                // A jump is not a young track: keep its count so the window stays in use.
+                fresh.observations = f.observations + 1;
+                self.filters = Some(fresh);
+                return Outcome::Updated;
+            }
+            Gate::Outside => {}
         }
         if !confident {
             self.filters = Some(f);
@@ -708,6 +745,20 @@ mod tests {
         let e = t.estimate(Duration::from_millis(363)).unwrap();
         assert!((e.center_px[0] - 500.0).abs() < 1.0, "{e:?}");
         assert_eq!(t.state(Duration::from_millis(363)), TrackState::Detected);
+    }
+
+    #[test]
+    fn a_range_change_faster_than_the_model_is_followed_not_dropped() {
+        let mut t = tracker();
+        for i in 0..10u64 {
+            t.observe(&obs(i * 33, 300.0, 2.3));
+        }
+        // 10% closer in one frame, centre where predicted, weak: the same marker.
+        assert_eq!(t.observe(&seen(330, 300.0, 2.07, 0.5)), Outcome::Updated);
+        let e = t.estimate(Duration::from_millis(330)).unwrap();
+        assert!((e.distance_m - 2.07).abs() < 1e-9, "{e:?}");
+        // Twice as far at the same place is not.
+        assert_eq!(t.observe(&seen(363, 300.0, 4.2, 0.5)), Outcome::Rejected);
     }
 
     #[test]
