@@ -2,16 +2,25 @@
 //!
 //! With `--track` the inputs are one video sequence: the tracker of the daemon follows the
 //! marker from frame to frame, the detector searches the window the tracker suggests (the
-//! whole frame when that fails), the previous pose breaks mirror-pose ties, and a frame where
-//! the detector misses the marker while the track is fresh (seen within
-//! `tracking.lost_timeout_s`) and predicted inside the image is reported from the prediction
-//! (`"tracked": "predicted"`, no circles). Frame times come from the folder's `index.jsonl`
-//! when `follower record` wrote one, else from a nominal 30 frames per second.
+//! whole frame when that fails), the previous pose breaks mirror-pose ties, and `found` is
+//! true only for the frames the daemon would act on:
+//!
+//! - `"tracked": "detected"`: the detection the track took (started, confirmed or followed);
+//! - `"tracked": "predicted"`: no detection the track took (none, or one it did not act on)
+//!   while the track is fresh (seen within `tracking.lost_timeout_s`) and predicted inside
+//!   the image: reported from the prediction, no circles;
+//! - `"tracked": "tentative"`, `found: false`: a detection with no track to act on, not yet
+//!   confident or confirmed (`tracking.start_confidence`, `tracking.confirm_detections`);
+//! - `"tracked": "lost"`, `found: false`: nothing.
+//!
+//! A frame whose detection the tracker did not act on also carries `"ignored": true`. Frame
+//! times come from the folder's `index.jsonl` when `follower record` wrote one, else from a
+//! nominal 30 frames per second.
 
 use std::time::Duration;
 
 use follower_capture::files::load_gray;
-use follower_control::Tracker;
+use follower_control::{Outcome, TrackState, Tracker};
 use follower_detector::GrayView;
 
 use crate::cli::DetectArgs;
@@ -72,29 +81,41 @@ pub fn run(args: &DetectArgs) -> Result<(), CliError> {
         let t = times.time(path, i);
         let region = tracker.region(t, frame.width, frame.height);
         let look = perception.look(&view, region)?;
-        if let Some(seen) = &look.seen {
-            tracker.observe(&observation(seen, t));
+        let outcome = match &look.seen {
+            Some(seen) => Some(tracker.observe(&observation(seen, t))),
+            None => {
+                tracker.miss();
+                None
+            }
+        };
+        if let (Some(seen), true) = (&look.seen, outcome.is_some_and(Outcome::accepted)) {
             let mut line = FrameLine::new(
                 &name,
                 Some((&seen.detection, &seen.estimate)),
                 look.latency_us,
             );
-            line.tracked = Some("detected");
+            line.tracked = Some(TrackState::Detected.name());
             out.write(&line)?;
             continue;
         }
+        let ignored = outcome.is_some();
         let predicted = tracker.estimate(t).filter(|e| {
             let [u, v] = e.center_px;
             (0.0..frame.width as f64).contains(&u) && (0.0..frame.height as f64).contains(&v)
         });
-        match predicted {
-            Some(e) => out.write(&FrameLine::predicted(&name, &e, look.latency_us))?,
+        let mut line = match predicted {
+            Some(e) => FrameLine::predicted(&name, &e, look.latency_us),
             None => {
                 let mut line = FrameLine::new(&name, None, look.latency_us);
-                line.tracked = Some("lost");
-                out.write(&line)?;
+                line.tracked = Some(match tracker.state(t) {
+                    TrackState::Tentative => TrackState::Tentative.name(),
+                    _ => TrackState::Lost.name(),
+                });
+                line
             }
-        }
+        };
+        line.ignored = ignored;
+        out.write(&line)?;
     }
     out.flush()
 }

@@ -55,10 +55,15 @@ pub struct FrameLine<'a> {
     /// Extra: the marker's unit normal (into the print) in camera coordinates, when a pose
     /// was fitted.
     pub normal: Option<[Option<f64>; 3]>,
-    /// Extra, with `--track` only: "detected", "predicted" (the detector missed the marker
-    /// and the tracker's prediction is reported) or "lost".
+    /// Extra, with `--track` only: "detected", "predicted" (no detection the tracker took:
+    /// its prediction is reported), "tentative" (a detection not acted on until confident or
+    /// confirmed; `found` is false) or "lost".
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tracked: Option<&'static str>,
+    /// Extra, with `--track` only, present (true) when the detector found a marker in this
+    /// frame that the tracker did not act on (tentative, or weak and outside the gate).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub ignored: bool,
 }
 
 /// One seen circle.
@@ -126,6 +131,7 @@ impl<'a> FrameLine<'a> {
                 translation_m: None,
                 normal: None,
                 tracked: None,
+                ignored: false,
             };
         };
         Self {
@@ -163,6 +169,7 @@ impl<'a> FrameLine<'a> {
                 [round(n.x, 4), round(n.y, 4), round(n.z, 4)]
             }),
             tracked: None,
+            ignored: false,
         }
     }
 

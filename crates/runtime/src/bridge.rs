@@ -5,7 +5,8 @@
 //! the same perception, tracker, control law, mixing and motor shaping as `follower run`, with
 //! time taken from the timestamps (never the wall clock), and is answered by one flushed JSON
 //! line: `{"t_us": 33333, "found": true, "distance_m": 1.2, "bearing_deg": -3.0, "left":
-//! 0.31, "right": 0.42, ...}`. End of input ends with a stop line (`left` = `right` = 0,
+//! 0.31, "right": 0.42, "tracked": "detected", ...}` (`found`: the tracker has a target the
+//! robot acts on; `tracked` says whether it is this frame's detection or a prediction). End of input ends with a stop line (`left` = `right` = 0,
 //! `"stop": true`) and exit 0; a malformed header, a truncated frame or a timestamp that goes
 //! back ends with the stop line, the error on stderr and exit 2.
 
@@ -33,8 +34,12 @@ struct StepLine {
     left: f64,
     right: f64,
     /// Extra: whether the marker was detected in this frame (`found` also covers the
-    /// tracker's prediction through a short miss).
+    /// tracker's prediction through a short miss, and not a detection the tracker has not
+    /// confirmed).
     detected: bool,
+    /// Extra: what the tracker has: `detected` (following this frame's detection),
+    /// `predicted`, `tentative` (a detection not acted on until confirmed) or `lost`.
+    tracked: &'static str,
     /// Extra: whether the tracker's window alone was searched (the full frame otherwise).
     windowed: bool,
     /// Extra: the controller's mode.
@@ -56,6 +61,7 @@ impl StepLine {
             left: 0.0,
             right: 0.0,
             detected: false,
+            tracked: "lost",
             windowed: false,
             mode: "stop",
             latency_us: None,
@@ -150,6 +156,7 @@ pub fn bridge(setup: &Settings, input: &mut impl Read, out: &mut impl Write) -> 
                 left: round(duty.left(), 4).unwrap_or(0.0),
                 right: round(duty.right(), 4).unwrap_or(0.0),
                 detected: look.seen.is_some(),
+                tracked: cycle.state.name(),
                 windowed: look.windowed,
                 mode: cycle.control.mode.name(),
                 latency_us: round(look.latency_us, 1),
@@ -206,6 +213,7 @@ mod tests {
         assert_eq!(l.len(), 3);
         assert_eq!(l[1]["t_us"], 33_333);
         assert_eq!(l[1]["found"], false);
+        assert_eq!(l[1]["tracked"], "lost");
         assert_eq!(
             (l[1]["left"].as_f64(), l[1]["right"].as_f64()),
             (Some(0.0), Some(0.0))

@@ -8,7 +8,8 @@
 use std::time::{Duration, Instant};
 
 use follower_control::{
-    ControlInput, ControlOutput, Controller, Observation, Region, TrackEstimate, Tracker,
+    ControlInput, ControlOutput, Controller, Observation, Outcome, Region, TrackEstimate,
+    TrackState, Tracker,
 };
 use follower_detector::{Detection, Detector, GrayView};
 use follower_motor::plan::PwmLayout;
@@ -126,14 +127,19 @@ pub fn observation(seen: &Seen, t: Duration) -> Observation {
         side_px: seen.side_px,
         distance_m: seen.estimate.distance_m,
         bearing_deg: seen.estimate.bearing_deg,
+        confidence: seen.detection.confidence,
     }
 }
 
 /// One control cycle.
 #[derive(Clone, Copy, Debug)]
 pub struct Cycle {
-    /// The tracker's belief at `t` (`None`: lost).
+    /// The tracker's belief at `t` (`None`: lost, or only a tentative detection): what the
+    /// control law acts on.
     pub track: Option<TrackEstimate>,
+    /// What the tracker has at `t`: following the latest frame's detection, predicted,
+    /// tentative or lost.
+    pub state: TrackState,
     /// The control law's output.
     pub control: ControlOutput,
     /// The mixed duty command (before the motor crate's shaping).
@@ -172,14 +178,21 @@ impl Guidance {
         &mut self.tracker
     }
 
-    /// Takes in what perception saw in the frame taken at `t`.
-    pub fn observe(&mut self, seen: &Seen, t: Duration) {
-        self.tracker.observe(&observation(seen, t));
+    /// Takes in what perception saw in the frame taken at `t`, and says what the tracker
+    /// did with it.
+    pub fn observe(&mut self, seen: &Seen, t: Duration) -> Outcome {
+        self.tracker.observe(&observation(seen, t))
+    }
+
+    /// A frame in which perception found nothing.
+    pub fn miss(&mut self) {
+        self.tracker.miss();
     }
 
     /// The control cycle at `t`.
     pub fn cycle(&mut self, t: Duration) -> Cycle {
         let track = self.tracker.estimate(t);
+        let state = self.tracker.state(t);
         let control = self.controller.update(&ControlInput {
             t,
             target: track.map(|e| (e.distance_m, e.bearing_deg)),
@@ -192,6 +205,7 @@ impl Guidance {
             .unwrap_or(DifferentialCommand::STOP);
         Cycle {
             track,
+            state,
             control,
             command,
         }
@@ -211,8 +225,11 @@ pub fn perceive(
         .tracker_mut()
         .region(t, view.width(), view.height());
     let look = perception.look(view, region)?;
-    if let Some(seen) = &look.seen {
-        guidance.observe(seen, t);
+    match &look.seen {
+        Some(seen) => {
+            guidance.observe(seen, t);
+        }
+        None => guidance.miss(),
     }
     Ok((look, region.is_some()))
 }

@@ -2,6 +2,7 @@
 //! a number), each range checked by the control crate's own rules, and the control loop's
 //! rate.
 
+use follower_control::track::MAX_CONFIRM_FRAMES;
 use follower_control::{ControlConfig, TrackerConfig};
 
 use super::reader::Section;
@@ -27,6 +28,19 @@ pub(super) fn tracking(s: &mut Section<'_>) -> TrackerConfig {
         c.full_frame_every = every as u32;
     }
     s.set("region_margin", &mut c.region_margin);
+    s.set("start_confidence", &mut c.start_confidence);
+    for (key, value) in [
+        ("confirm_detections", &mut c.confirm_detections),
+        ("confirm_frames", &mut c.confirm_frames),
+    ] {
+        if let Some(n) = s.checked(
+            key,
+            |n: f64| n.fract() == 0.0 && (1.0..=f64::from(MAX_CONFIRM_FRAMES)).contains(&n),
+            |n| format!("must be a whole number in 1..={MAX_CONFIRM_FRAMES}, got {n}"),
+        ) {
+            *value = n as u32;
+        }
+    }
     s.push(c.issues());
     c
 }
@@ -93,6 +107,25 @@ mod tests {
         assert_eq!(
             keys("[tracking]\nfull_frame_every = 2.5\n"),
             ["tracking.full_frame_every"]
+        );
+        let c = Config::parse(
+            "[tracking]\nstart_confidence = 0.6\nconfirm_detections = 3\nconfirm_frames = 4\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(
+            (
+                c.tracking.start_confidence,
+                c.tracking.confirm_detections,
+                c.tracking.confirm_frames
+            ),
+            (0.6, 3, 4)
+        );
+        assert_eq!(
+            keys(
+                "[tracking]\nconfirm_detections = 1.5\nconfirm_frames = 2\nstart_confidence = 2\n"
+            ),
+            ["tracking.confirm_detections", "tracking.start_confidence"]
         );
         // Every range problem, not only the first.
         assert_eq!(

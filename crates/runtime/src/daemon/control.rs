@@ -7,14 +7,16 @@
 //!   the control law says: a search turn without a camera cannot find anything.
 //! - Frame-to-command latency: from the time the detector took the first frame with a
 //!   detection since the last command to the time the next command reached the guard.
-//! - Statistics: frames, detections, commands, and the latency summary ([`Latencies`]).
+//! - Statistics: frames, detections (and those the tracker did not act on: tentative or
+//!   rejected), frames predicted through, commands, and the latency summary
+//!   ([`Latencies`]).
 //!
 //! The production loop (a tokio task, `super::Daemon::run`) and the simulated-time driver
 //! ([`super::stepped::Stepper`]) both drive this; neither reads a clock here.
 
 use std::time::Duration;
 
-use follower_control::Region;
+use follower_control::{Outcome, Region};
 use follower_core::stats;
 use follower_motor::DifferentialCommand;
 
@@ -98,6 +100,12 @@ pub struct Counts {
     pub frames: u64,
     /// Frames in which the marker was found.
     pub detections: u64,
+    /// Detections the tracker held as tentative (not acted on until confirmed).
+    pub tentative: u64,
+    /// Detections the tracker dropped (weak and outside the track's gate).
+    pub rejected: u64,
+    /// Frames the tracker predicted through (a live track, and no detection it took).
+    pub predicted: u64,
     /// Commands that reached the motor guard.
     pub commands: u64,
 }
@@ -121,7 +129,7 @@ impl Decision {
         let track = self.cycle.track;
         tracing::debug!(
             t_ms = t.as_secs_f64() * 1e3,
-            tracked = track.is_some(),
+            tracked = self.cycle.state.name(),
             distance_m = track.map(|e| e.distance_m),
             bearing_deg = track.map(|e| e.bearing_deg),
             coasting = track.map(|e| e.coasting),
@@ -176,17 +184,29 @@ impl ControlLoop {
         self.last_frame = self.last_frame.max(t);
     }
 
-    /// What perception saw in the frame taken at `t`: a detection goes to the tracker and
-    /// starts the latency clock (unless an earlier detection is still waiting for its
-    /// command). Returns true for a detection (the loop then cycles at once).
+    /// What perception saw in the frame taken at `t`: a detection goes to the tracker, and
+    /// one the tracker takes starts the latency clock (unless an earlier detection is still
+    /// waiting for its command); a miss is counted by the tracker too. Returns true for a
+    /// detection the tracker took (the loop then cycles at once).
     pub fn perceived(&mut self, t: Duration, seen: Option<&Seen>) -> bool {
-        let Some(seen) = seen else {
-            return false;
-        };
-        self.counts.detections += 1;
-        self.guidance.observe(seen, t);
-        self.pending_since.get_or_insert(t);
-        true
+        let outcome = seen.map(|seen| {
+            self.counts.detections += 1;
+            self.guidance.observe(seen, t)
+        });
+        match outcome {
+            Some(Outcome::Tentative) => self.counts.tentative += 1,
+            Some(Outcome::Rejected) => self.counts.rejected += 1,
+            Some(_) => {}
+            None => self.guidance.miss(),
+        }
+        let accepted = outcome.is_some_and(Outcome::accepted);
+        if !accepted && self.guidance.tracker_mut().estimate(t).is_some() {
+            self.counts.predicted += 1;
+        }
+        if accepted {
+            self.pending_since.get_or_insert(t);
+        }
+        accepted
     }
 
     /// Time since the last frame at `t`.
@@ -320,7 +340,9 @@ mod tests {
             Counts {
                 frames: 4,
                 detections: 3,
-                commands: 4
+                predicted: 1,
+                commands: 4,
+                ..Counts::default()
             }
         );
         let s = c.latencies().summary().unwrap();

@@ -97,6 +97,13 @@ pub struct Summary {
     pub frames: u64,
     /// Frames with the marker found.
     pub detections: u64,
+    /// Detections the tracker held as tentative: not acted on (until confirmed by the next).
+    pub tentative_detections: u64,
+    /// Detections the tracker dropped: below `tracking.start_confidence` and outside the
+    /// live track's gate.
+    pub rejected_detections: u64,
+    /// Frames the tracker predicted through (a live track and no detection it took).
+    pub predicted_frames: u64,
     /// Frames the capture side dropped (overwritten before the detector took them).
     pub dropped_frames: u64,
     /// Commands sent to the motor guard.
@@ -126,6 +133,9 @@ impl Summary {
         Self {
             frames: counts.frames,
             detections: counts.detections,
+            tentative_detections: counts.tentative,
+            rejected_detections: counts.rejected,
+            predicted_frames: counts.predicted,
             dropped_frames,
             commands: counts.commands,
             latency_median_us: l.map(|l| l.median_us.round()),
