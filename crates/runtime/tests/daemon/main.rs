@@ -7,6 +7,7 @@
 mod camera_errors;
 mod dead_man;
 mod lost_search;
+mod phantom;
 mod stale_camera;
 mod statistics;
 mod support;
