@@ -496,7 +496,7 @@ impl Tracker {
         }
         if n + 1 >= c.confirm_detections as usize {
             let agreeing = &mut agreeing[..n];
-            agreeing.sort_by_key(|a| a.map(|a| a.frame));
+            agreeing.sort_unstable_by_key(|a| a.map(|a| a.frame));
             let mut seq = agreeing.iter().flatten().map(|a| a.obs).chain([*o]);
             let Some(oldest) = seq.next() else {
                 return Outcome::Invalid;
