@@ -6,6 +6,8 @@
 //!   as a `[pose]` fragment.
 //! - `calibrate intrinsics PATH...`: Zhang's method on the marker's four centres, refined by
 //!   least squares (`follower_pose::calibrate::intrinsics`), written as a `[camera]` fragment.
+//! - `calibrate drive`: the motors measured by driving short bursts in front of the marker
+//!   ([`drive`]), written as a `[motors]` fragment; its plot is SVG, drawn in every build.
 //!
 //! Stdout is valid TOML: the report as `#` comments, then the fragment, so it can be pasted
 //! into a configuration file as it is. `--out-config` writes the same text to a file, and
@@ -32,6 +34,7 @@ use crate::error::CliError;
 use crate::inputs::{expand, frame_name, Input};
 use follower_runtime::{Overrides, Settings};
 
+pub mod drive;
 #[cfg(feature = "research")]
 mod plot;
 
@@ -52,6 +55,10 @@ pub enum CalibrateCommand {
     /// Camera intrinsics from 10+ frames of the marker tilted 20-45 degrees in different
     /// directions (Zhang's method, refined by least squares; [camera] fragment).
     Intrinsics(IntrinsicsArgs),
+    /// The motors, with the marker fixed 1-1.5 m ahead: short bursts forward, back and
+    /// turning, watched by the camera, give each wheel's speed per duty and deadband, the
+    /// lag and the wheel base ([motors] fragment); --dry-run drives a simulated robot.
+    Drive(drive::DriveArgs),
 }
 
 /// Options shared by both calibrations.
@@ -129,6 +136,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let common = match &args.command {
         CalibrateCommand::Thesis(a) => &a.common,
         CalibrateCommand::Intrinsics(a) => &a.common,
+        CalibrateCommand::Drive(a) => return drive::run(a),
     };
     if common.plot.is_some() && !cfg!(feature = "research") {
         return Err(CliError::usage(format!(
@@ -140,6 +148,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     match &args.command {
         CalibrateCommand::Thesis(a) => thesis(a),
         CalibrateCommand::Intrinsics(a) => intrinsics(a),
+        CalibrateCommand::Drive(a) => drive::run(a),
     }
 }
 
