@@ -151,7 +151,7 @@ pub struct SimRobotArgs {
     #[arg(long, value_name = "DUTY", requires = "dry_run")]
     pub robot_deadband: Option<f64>,
     /// Per-wheel speed gain, `LEFT,RIGHT`.
-    #[arg(long, value_name = "L,R", value_delimiter = ',', num_args = 2, requires = "dry_run")]
+    #[arg(long, value_name = "L,R", value_delimiter = ',', requires = "dry_run")]
     pub robot_gain: Option<Vec<f64>>,
     /// Relative wheel-speed noise (standard deviation).
     #[arg(long, value_name = "SD", requires = "dry_run")]
@@ -207,6 +207,14 @@ fn check_args(args: &DriveArgs) -> Result<(), CliError> {
     within("--max-travel", args.max_travel, 0.05, 1.0);
     within("--marker-distance", args.robot.marker_distance, 0.3, 5.0);
     within("--fps", args.robot.fps, 5.0, 120.0);
+    if let Some(g) = &args.robot.robot_gain {
+        if g.len() != 2 {
+            problems.push(format!(
+                "--robot-gain: two gains are needed, LEFT,RIGHT; got {}",
+                g.len()
+            ));
+        }
+    }
     if problems.is_empty() {
         Ok(())
     } else {
