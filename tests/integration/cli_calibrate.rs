@@ -224,3 +224,119 @@ fn thesis_fit_from_a_generated_csv() {
         stderr(&o)
     );
 }
+
+/// Runs `calibrate drive --dry-run` on a simulated robot; returns the stdout and the JSON.
+fn drive_dry_run(robot: &[&str]) -> (String, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("drive.json");
+    let plot = dir.path().join("drive.svg");
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        "calibrate".as_ref(),
+        "drive".as_ref(),
+        "--dry-run".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+        "--plot".as_ref(),
+        plot.as_os_str(),
+    ];
+    args.extend(robot.iter().map(std::ffi::OsStr::new));
+    let o = run(args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = fs::read_to_string(&plot).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let report: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&json).unwrap()).unwrap();
+    (stdout(&o), report)
+}
+
+/// The fitted robot against the simulated one: top speed per side within 5 %, deadband
+/// within 0.01 duty (or 5 %), lag within 5 % (or 10 ms), wheel base within 5 %; the fragment
+/// is TOML with the four [motors] keys and agrees with the JSON.
+fn check_recovered(text: &str, report: &serde_json::Value) {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    let sim = &report["simulated"];
+    let model = &report["model"];
+    for side in 0..2 {
+        let fitted = f(&report["top_speed_m_s"][side]);
+        let truth = f(&sim["top_speed_m_s"][side]);
+        assert!(
+            (fitted / truth - 1.0).abs() <= 0.05,
+            "top speed {side}: {fitted} vs {truth}\n{text}"
+        );
+        let deadband = f(&model["deadband"][side]);
+        let truth = f(&sim["deadband"]);
+        assert!(
+            (deadband - truth).abs() <= 0.01_f64.max(0.05 * truth),
+            "deadband {side}: {deadband} vs {truth}\n{text}"
+        );
+    }
+    let (lag, truth) = (f(&model["lag_s"]), f(&sim["lag_s"]));
+    assert!(
+        (lag - truth).abs() <= 0.01_f64.max(0.05 * truth),
+        "lag {lag} vs {truth}\n{text}"
+    );
+    let (base, truth) = (f(&model["wheel_base_m"]), f(&sim["wheel_base_m"]));
+    assert!(
+        (base / truth - 1.0).abs() <= 0.05,
+        "wheel base {base} vs {truth}\n{text}"
+    );
+    let motors = parse_toml(text)["motors"].as_table().unwrap().clone();
+    let keys: Vec<&str> = motors.keys().map(String::as_str).collect();
+    assert_eq!(
+        keys,
+        ["lag_s", "max_wheel_speed_m_s", "min_duty", "wheel_base_m"],
+        "{text}"
+    );
+    let slower = f(&report["top_speed_m_s"][0]).min(f(&report["top_speed_m_s"][1]));
+    let fragment = motors["max_wheel_speed_m_s"].as_float().unwrap();
+    assert!((fragment - slower).abs() < 1e-3, "{text}");
+}
+
+#[test]
+fn drive_dry_run_recovers_the_issues_robot() {
+    // Issue 16's robot: 0.16 m wheel base, 0.6 m/s, 80 ms lag, 0.05 deadband, 2 % gain error
+    // per wheel, wheel noise, one frame of latency.
+    let (text, report) = drive_dry_run(&[
+        "--robot-wheel-base",
+        "0.16",
+        "--robot-max-speed",
+        "0.6",
+        "--robot-lag",
+        "0.08",
+        "--robot-deadband",
+        "0.05",
+        "--robot-gain",
+        "0.98,1.02",
+        "--robot-noise",
+        "0.02",
+    ]);
+    check_recovered(&text, &report);
+    assert!(text.contains("# simulated robot:"), "{text}");
+}
+
+#[test]
+fn drive_dry_run_recovers_a_slow_laggy_robot_with_a_wide_deadband_and_unequal_wheels() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = dir.path().join("robot.toml");
+    fs::write(
+        &robot,
+        "[robot]\nwheel_base_m = 0.22\nmax_wheel_speed_m_s = 0.35\ntime_constant_s = 0.18\n\
+         deadband_duty = 0.13\nwheel_gain = [1.08, 0.93]\nlatency_frames = 2\n\
+         camera_forward_m = 0.05\n",
+    )
+    .unwrap();
+    let (text, report) = drive_dry_run(&["--robot", robot.to_str().unwrap(), "--seed", "3"]);
+    check_recovered(&text, &report);
+}
+
+#[test]
+fn drive_refuses_bad_flags_before_driving() {
+    for args in [
+        vec!["calibrate", "drive", "--dry-run", "--robot-gain", "1.0"],
+        vec!["calibrate", "drive", "--dry-run", "--max-travel", "5"],
+        vec!["calibrate", "drive", "--robot-lag", "0.1"],
+    ] {
+        let o = run(args.clone());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+}

@@ -100,13 +100,28 @@ pub struct DriveArgs {
     #[arg(long, value_name = "SRC", default_value = follower_runtime::daemon::DEFAULT_SOURCE)]
     pub source: String,
     /// How far the camera sits ahead of the wheel axle, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.08, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.08,
+        allow_negative_numbers = true
+    )]
     pub camera_forward: f64,
     /// The marker never comes nearer than this, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.5,
+        allow_negative_numbers = true
+    )]
     pub min_distance: f64,
     /// The robot never moves further than this from its start, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.3, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.3,
+        allow_negative_numbers = true
+    )]
     pub max_travel: f64,
     /// Also write the config fragment to this file.
     #[arg(long, value_name = "FILE")]
@@ -274,7 +289,8 @@ fn calibrate(
             b.out_s,
             b.travel_m,
             b.bearing_change_deg,
-            b.cut_short.map_or(String::new(), |w| format!(" (cut short: {w})"))
+            b.cut_short
+                .map_or(String::new(), |w| format!(" (cut short: {w})"))
         );
     });
     let stopped = rig.stop();

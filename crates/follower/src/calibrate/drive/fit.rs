@@ -51,7 +51,7 @@ impl DriveModel {
 
     /// The parameters as a vector: slope left, right, deadband left, right, lag, delay,
     /// wheel base.
-    pub fn to_vec(&self) -> [f64; 7] {
+    pub fn to_vec(self) -> [f64; 7] {
         [
             self.slope_m_s[0],
             self.slope_m_s[1],
@@ -257,10 +257,11 @@ fn solve(mut a: [[f64; 7]; 7], mut b: [f64; 7]) -> Option<[f64; 7]> {
         }
         a.swap(col, pivot);
         b.swap(col, pivot);
+        let pivot_row = a[col];
         for row in col + 1..7 {
-            let k = a[row][col] / a[col][col];
-            for c in col..7 {
-                a[row][c] -= k * a[col][c];
+            let k = a[row][col] / pivot_row[col];
+            for (x, p) in a[row].iter_mut().zip(&pivot_row).skip(col) {
+                *x -= k * p;
             }
             b[row] -= k * b[col];
         }
@@ -320,13 +321,12 @@ fn normal_equations(
     (jtj, jtr)
 }
 
-/// One Levenberg–Marquardt descent from `start`: the parameters, the cost, the iterations
-/// and the last normal matrix.
-fn descend(
-    start: [f64; 7],
-    segments: &[Segment],
-    opts: &FitOptions,
-) -> ([f64; 7], f64, usize, [[f64; 7]; 7]) {
+/// Where one descent ended: the parameters, the cost, the iterations and the last normal
+/// matrix.
+type Descent = ([f64; 7], f64, usize, [[f64; 7]; 7]);
+
+/// One Levenberg–Marquardt descent from `start`.
+fn descend(start: [f64; 7], segments: &[Segment], opts: &FitOptions) -> Descent {
     let mut p = DriveModel::from_vec(&start).to_vec();
     let mut r = Vec::new();
     residuals(&p, segments, opts, &mut r);
@@ -393,7 +393,7 @@ pub fn fit(
         s[5] = delay;
         starts.push(s);
     }
-    let mut best: Option<([f64; 7], f64, usize, [[f64; 7]; 7])> = None;
+    let mut best: Option<Descent> = None;
     for s in starts {
         let found = descend(s, segments, opts);
         if best.as_ref().is_none_or(|b| found.1 < b.1) {
@@ -589,12 +589,21 @@ mod tests {
         for side in 0..2 {
             let top = m.wheel_speed(side, 1.0) / truth.wheel_speed(side, 1.0);
             assert!((top - 1.0).abs() < 0.01, "{m:?}");
-            assert!((m.deadband[side] - truth.deadband[side]).abs() < 0.005, "{m:?}");
+            assert!(
+                (m.deadband[side] - truth.deadband[side]).abs() < 0.005,
+                "{m:?}"
+            );
         }
         assert!((m.lag_s - truth.lag_s).abs() < 0.005, "{m:?}");
         assert!((m.delay_s - truth.delay_s).abs() < 0.005, "{m:?}");
-        assert!((m.wheel_base_m / truth.wheel_base_m - 1.0).abs() < 0.01, "{m:?}");
-        assert!(fit.rms_range_m < 0.002 && fit.rms_bearing_deg < 0.05, "{fit:?}");
+        assert!(
+            (m.wheel_base_m / truth.wheel_base_m - 1.0).abs() < 0.01,
+            "{m:?}"
+        );
+        assert!(
+            fit.rms_range_m < 0.002 && fit.rms_bearing_deg < 0.05,
+            "{fit:?}"
+        );
         assert!(fit.sigma.iter().all(|s| s.is_finite()), "{fit:?}");
     }
 

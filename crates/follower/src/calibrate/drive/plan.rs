@@ -313,7 +313,9 @@ impl Runner<'_> {
         };
         for b in &self.rec.bursts {
             match b.kind {
-                Kind::Straight if b.out_s > 0.0 => e.straight.push((b.duty[0], b.travel_m / b.out_s)),
+                Kind::Straight if b.out_s > 0.0 => {
+                    e.straight.push((b.duty[0], b.travel_m / b.out_s))
+                }
                 _ => {}
             }
         }
@@ -323,8 +325,8 @@ impl Runner<'_> {
             }
             // The heading change: the bearing change scaled from the camera to the axle.
             let r = start.range_m;
-            let turned = b.bearing_change_deg.abs().to_radians() * r
-                / (r + self.opts.camera_forward_m);
+            let turned =
+                b.bearing_change_deg.abs().to_radians() * r / (r + self.opts.camera_forward_m);
             let wheels: f64 = b.duty.iter().map(|d| self.estimate_speed(&e, *d)).sum();
             // Spin: w = 2 v / b; one wheel: w = v / b; either way b = (sum of the wheels'
             // speeds) t / heading change.
@@ -455,7 +457,11 @@ pub fn run(
     }
     let mut scatter = [0.0; 3];
     runner.rest_scatter(&mut scatter);
-    for duty in STRAIGHT_DUTIES.iter().copied().filter(|d| *d <= l.max_duty + 1e-9) {
+    for duty in STRAIGHT_DUTIES
+        .iter()
+        .copied()
+        .filter(|d| *d <= l.max_duty + 1e-9)
+    {
         let e = runner.estimate();
         let out_s = (opts.travel_m / (1.2 * e.speed(duty))).clamp(0.15, 0.8);
         runner.burst(Kind::Straight, [duty, duty], out_s)?;

@@ -83,14 +83,20 @@ impl DriveRig for CameraRig {
     }
 
     fn send(&mut self, duty: [f64; 2]) -> Result<f64> {
-        let guard = self.guard.as_ref().ok_or_else(|| anyhow!("motors stopped"))?;
+        let guard = self
+            .guard
+            .as_ref()
+            .ok_or_else(|| anyhow!("motors stopped"))?;
         let cmd = DifferentialCommand::new(duty[0], duty[1]).context("bad duty")?;
         guard.send(cmd).context("motor error")?;
         Ok(self.now())
     }
 
     fn next_frame(&mut self) -> Result<Frame> {
-        let capture = self.capture.as_ref().ok_or_else(|| anyhow!("camera stopped"))?;
+        let capture = self
+            .capture
+            .as_ref()
+            .ok_or_else(|| anyhow!("camera stopped"))?;
         match capture.slot().wait_take(&mut self.frame, FRAME_TIMEOUT) {
             Take::Frame => {}
             Take::Timeout => return Err(anyhow!("no camera frame for 0.5 s")),

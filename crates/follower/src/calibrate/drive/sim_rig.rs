@@ -101,7 +101,14 @@ impl SimRig {
             forward_m: section.camera_forward_m.unwrap_or(m.forward_m),
             height_m: section.camera_height_m.unwrap_or(m.height_m),
         };
-        let rig = Self::new(setup, params, mount, args.marker_distance, args.fps, args.seed)?;
+        let rig = Self::new(
+            setup,
+            params,
+            mount,
+            args.marker_distance,
+            args.fps,
+            args.seed,
+        )?;
         let simulated = Simulated {
             top_speed_m_s: [
                 params.wheel_gain[0] * params.max_wheel_speed_m_s,

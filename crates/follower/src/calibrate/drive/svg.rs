@@ -100,16 +100,28 @@ pub fn plot(fit: &DriveFit, segments: &[Segment], camera_forward_m: f64) -> Stri
     let _ = writeln!(
         out,
         r#"<text x="{LEFT}" y="20" font-size="16">follower calibrate drive: slope {:.3} / {:.3} m/s per duty, deadband {:.3} / {:.3}, lag {:.3} s, delay {:.3} s, wheel base {:.3} m (dots: observed, lines: fitted)</text>"#,
-        m.slope_m_s[0], m.slope_m_s[1], m.deadband[0], m.deadband[1], m.lag_s, m.delay_s, m.wheel_base_m
+        m.slope_m_s[0],
+        m.slope_m_s[1],
+        m.deadband[0],
+        m.deadband[1],
+        m.lag_s,
+        m.delay_s,
+        m.wheel_base_m
     );
-    for (k, (title, unit)) in [("Range to the marker", " m"), ("Bearing of the marker", "°")]
-        .iter()
-        .enumerate()
+    for (k, (title, unit)) in [
+        ("Range to the marker", " m"),
+        ("Bearing of the marker", "°"),
+    ]
+    .iter()
+    .enumerate()
     {
-        let values = segments
-            .iter()
-            .flat_map(|s| s.samples.iter())
-            .map(|s| if k == 0 { s.range_m } else { s.bearing_deg });
+        let values = segments.iter().flat_map(|s| s.samples.iter()).map(|s| {
+            if k == 0 {
+                s.range_m
+            } else {
+                s.bearing_deg
+            }
+        });
         let panel = Panel {
             top: TOP + k as f64 * (PANEL_H + GAP),
             t,
