@@ -518,3 +518,146 @@ pub fn run(
     }
     Ok(rec)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calibrate::drive::Sighting;
+
+    /// A robot without lag whose wheels run at `k * duty`, the camera on the axle, the
+    /// marker `range` ahead; blind from `blind_from_s` on.
+    struct FakeRig {
+        t: f64,
+        pose: [f64; 3],
+        duty: [f64; 2],
+        k: f64,
+        base: f64,
+        marker: [f64; 2],
+        blind_from_s: f64,
+        nearest_m: f64,
+    }
+
+    impl FakeRig {
+        fn new(k: f64, range: f64) -> Self {
+            Self {
+                t: 0.0,
+                pose: [0.0; 3],
+                duty: [0.0; 2],
+                k,
+                base: 0.15,
+                marker: [range, 0.0],
+                blind_from_s: f64::INFINITY,
+                nearest_m: range,
+            }
+        }
+    }
+
+    impl DriveRig for FakeRig {
+        fn now(&self) -> f64 {
+            self.t
+        }
+        fn send(&mut self, duty: [f64; 2]) -> Result<f64> {
+            self.duty = duty;
+            Ok(self.t)
+        }
+        fn next_frame(&mut self) -> Result<Frame> {
+            let dt = 1.0 / 30.0;
+            let [l, r] = self.duty.map(|d| d * self.k);
+            let [x, y, th] = &mut self.pose;
+            *x += (l + r) / 2.0 * dt * th.cos();
+            *y += (l + r) / 2.0 * dt * th.sin();
+            *th += (r - l) / self.base * dt;
+            self.t += dt;
+            let d = [self.marker[0] - *x, self.marker[1] - *y];
+            let range = d[0].hypot(d[1]);
+            self.nearest_m = self.nearest_m.min(range);
+            let seen = (self.t < self.blind_from_s).then(|| Sighting {
+                distance_m: range,
+                bearing_deg: -(d[1].atan2(d[0]) - *th).to_degrees(),
+                elevation_deg: 0.0,
+            });
+            Ok(Frame { t_s: self.t, seen })
+        }
+        fn stop(&mut self) -> Result<()> {
+            self.duty = [0.0; 2];
+            Ok(())
+        }
+    }
+
+    fn options() -> PlanOptions {
+        PlanOptions::new(
+            Limits {
+                min_distance_m: 0.5,
+                max_travel_m: 0.3,
+                max_bearing_deg: 15.0,
+                lost_s: 0.3,
+                max_duty: 1.0,
+            },
+            0.0,
+        )
+    }
+
+    #[test]
+    fn a_fast_robot_stays_within_the_limits_and_comes_back() {
+        // 3 m/s at full duty: faster than the plan's first guess.
+        let mut rig = FakeRig::new(3.0, 1.0);
+        let rec = run(&mut rig, &options(), &mut |_| {}).unwrap();
+        assert_eq!(rec.bursts.len(), 16);
+        assert!(rig.nearest_m > 0.5 + 0.2, "{}", rig.nearest_m);
+        // Back where it started (no lag, no noise: to the fake's Euler steps), heading
+        // included.
+        assert!(rig.pose.iter().all(|v| v.abs() < 1e-3), "{:?}", rig.pose);
+        for b in &rec.bursts {
+            assert!(
+                b.travel_m < 0.3 && b.bearing_change_deg.abs() < 15.0,
+                "{b:?}"
+            );
+        }
+        // Each burst's segment starts with its duty and ends stopped.
+        let segments = rec.segments();
+        for (s, b) in segments.iter().zip(&rec.bursts) {
+            assert_eq!(s.commands.first().map(|c| c.duty), Some(b.duty));
+            assert_eq!(s.commands.last().map(|c| c.duty), Some([0.0; 2]));
+        }
+        assert!(rec
+            .commands
+            .iter()
+            .all(|c| c.duty.iter().all(|d| d.abs() <= 1.0)));
+    }
+
+    #[test]
+    fn a_burst_is_cut_short_at_the_travel_limit() {
+        // 1.5 m/s, planned for 12 cm of travel, but max_travel 0.1 m less the coast.
+        let mut rig = FakeRig::new(1.5, 1.2);
+        let mut opts = options();
+        opts.limits.max_travel_m = 0.1;
+        let rec = run(&mut rig, &opts, &mut |_| {}).unwrap();
+        assert!(
+            rec.bursts
+                .iter()
+                .any(|b| b.cut_short == Some("travel limit")),
+            "{:?}",
+            rec.bursts
+        );
+        assert!(
+            rec.bursts.iter().all(|b| b.travel_m <= 0.1),
+            "{:?}",
+            rec.bursts
+        );
+    }
+
+    #[test]
+    fn a_lost_marker_or_a_bad_start_ends_the_run() {
+        let mut rig = FakeRig::new(1.0, 1.2);
+        rig.blind_from_s = 3.0;
+        let e = run(&mut rig, &options(), &mut |_| {}).unwrap_err();
+        assert!(e.to_string().contains("out of sight"), "{e}");
+        let mut near = FakeRig::new(1.0, 0.7);
+        let e = run(&mut near, &options(), &mut |_| {}).unwrap_err();
+        assert!(e.to_string().contains("at least 0.90 m"), "{e}");
+        let mut aside = FakeRig::new(1.0, 1.2);
+        aside.marker = [1.2, -0.3];
+        let e = run(&mut aside, &options(), &mut |_| {}).unwrap_err();
+        assert!(e.to_string().contains("off the robot's axis"), "{e}");
+    }
+}
