@@ -133,11 +133,22 @@ pub struct IntrinsicsArgs {
 
 /// Runs `follower calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
-    let common = match &args.command {
-        CalibrateCommand::Thesis(a) => &a.common,
-        CalibrateCommand::Intrinsics(a) => &a.common,
-        CalibrateCommand::Drive(a) => return drive::run(a),
-    };
+    match &args.command {
+        CalibrateCommand::Thesis(a) => {
+            refuse_png_plot(&a.common)?;
+            thesis(a)
+        }
+        CalibrateCommand::Intrinsics(a) => {
+            refuse_png_plot(&a.common)?;
+            intrinsics(a)
+        }
+        CalibrateCommand::Drive(a) => drive::run(a),
+    }
+}
+
+/// The PNG plots need the research feature: without it `--plot` is a usage error before any
+/// frame is read.
+fn refuse_png_plot(common: &CommonArgs) -> Result<(), CliError> {
     if common.plot.is_some() && !cfg!(feature = "research") {
         return Err(CliError::usage(format!(
             "--plot: the PNG plots need the research feature (leave --plot out for the \
@@ -145,11 +156,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             crate::error::RESEARCH_HINT
         )));
     }
-    match &args.command {
-        CalibrateCommand::Thesis(a) => thesis(a),
-        CalibrateCommand::Intrinsics(a) => intrinsics(a),
-        CalibrateCommand::Drive(a) => drive::run(a),
-    }
+    Ok(())
 }
 
 fn setup(common: &CommonArgs) -> Result<Settings, CliError> {
