@@ -99,7 +99,8 @@ pub struct DriveArgs {
     /// Camera: `v4l:/dev/videoN`, `picam` or `frames:DIR`.
     #[arg(long, value_name = "SRC", default_value = follower_runtime::daemon::DEFAULT_SOURCE)]
     pub source: String,
-    /// How far the camera sits ahead of the wheel axle, metres.
+    /// How far the camera sits ahead of the wheel axle, metres (with --dry-run the simulated
+    /// robot's own, `camera_forward_m` of --robot).
     #[arg(
         long,
         value_name = "M",
