@@ -7,9 +7,12 @@
 //! - [`track`]: a constant-velocity Kalman tracker of the marker's image position, distance and
 //!   bearing; it predicts through short misses, says when the target is lost, and suggests the
 //!   region of the next frame the detector should search;
-//! - [`control`]: the control law: heading from the bearing and speed from the distance error
-//!   (PID with anti-windup), turn in place when the bearing is large, slow near the follow
-//!   distance, stop when too close or lost, then optionally search by rotating slowly.
+//! - [`control`]: the control law: the target's own speed and turn (the tracker's rates plus
+//!   the robot's own motion, estimated through a model of its motors) fed forward, a PID on
+//!   the distance error and on the bearing, braking within the robot's acceleration so it
+//!   stops at the follow distance, back away (or hold) when too near, turn in place when the
+//!   bearing is large, stop when too close or lost, then optionally search by rotating
+//!   slowly.
 //!
 //! Both return body velocities (m/s, rad/s); the motor crate mixes, shapes and applies them.
 
@@ -20,6 +23,9 @@ pub mod error;
 pub mod kalman;
 pub mod track;
 
-pub use control::{ControlConfig, ControlInput, ControlOutput, Controller, Mode, PidGains};
+pub use control::{
+    CloseBehaviour, ControlConfig, ControlInput, ControlOutput, Controller, Mode, PidGains,
+    RobotModel, Target,
+};
 pub use follower_core::ConfigIssue;
 pub use track::{Observation, Region, TrackEstimate, Tracker, TrackerConfig};

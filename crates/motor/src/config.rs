@@ -140,8 +140,15 @@ pub struct MotorsConfig {
     pub min_duty: f64,
     /// Maximum duty, 0..=1.
     pub max_duty: f64,
-    /// Ramp limit, duty per second (absent = no limit).
+    /// Ramp limit, duty per second (infinite: no ramp; absent: `max_accel_m_s2 /
+    /// max_wheel_speed_m_s`, the robot's acceleration limit as a duty rate).
     pub slew_per_s: Option<f64>,
+    /// The robot's acceleration limit, m/s² per wheel: the default ramp, and the braking the
+    /// control law plans with.
+    pub max_accel_m_s2: f64,
+    /// Motor lag: the time constant of a wheel's first-order speed response to a duty step,
+    /// seconds (the control law's model of its own speed).
+    pub lag_s: f64,
     /// Distance between the wheels' contact points, m.
     pub wheel_base_m: f64,
     /// Wheel speed at full duty, m/s.
@@ -170,6 +177,8 @@ impl Default for MotorsConfig {
             min_duty: 0.0,
             max_duty: 1.0,
             slew_per_s: None,
+            max_accel_m_s2: DEFAULT_MAX_ACCEL_M_S2,
+            lag_s: DEFAULT_LAG_S,
             wheel_base_m: 0.15,
             max_wheel_speed_m_s: 0.5,
             standby_pin: None,
@@ -178,6 +187,14 @@ impl Default for MotorsConfig {
         }
     }
 }
+
+/// The default `max_accel_m_s2`: a small robot's wheels reach 0.5 m/s in 1/6 s; with the
+/// default 0.5 m/s wheels, a default ramp of 6 duty per second (stop to full in 5 commands at
+/// 30 Hz instead of one).
+pub const DEFAULT_MAX_ACCEL_M_S2: f64 = 3.0;
+
+/// The default `lag_s`: a small geared DC motor's speed time constant.
+pub const DEFAULT_LAG_S: f64 = 0.1;
 
 /// The table name every key is reported under.
 pub const TABLE: &str = "motors";
@@ -233,6 +250,19 @@ fn finite_positive(v: f64) -> bool {
 }
 
 impl MotorsConfig {
+    /// The ramp, duty per second: `slew_per_s`, or the acceleration limit as a duty rate.
+    pub fn ramp_per_s(&self) -> f64 {
+        self.slew_per_s
+            .unwrap_or(self.max_accel_m_s2 / self.max_wheel_speed_m_s)
+    }
+
+    /// The acceleration the robot can follow, m/s²: `max_accel_m_s2`, or less when the ramp
+    /// (`slew_per_s`) is slower.
+    pub fn accel_m_s2(&self) -> f64 {
+        self.max_accel_m_s2
+            .min(self.ramp_per_s() * self.max_wheel_speed_m_s)
+    }
+
     /// Every problem in the table (empty when valid), checked against the Pi model's PWM
     /// rules (`auto`: the Pi 2/3/4 rules, which are the stricter).
     pub fn validate(&self) -> Vec<ConfigIssue> {
@@ -264,11 +294,20 @@ impl MotorsConfig {
         if !(self.min_duty >= 0.0 && (!max_ok || self.min_duty < self.max_duty)) {
             bad("min_duty", "must be at least 0 and below max_duty");
         }
-        if self.slew_per_s.is_some_and(|s| !finite_positive(s)) {
+        if self.slew_per_s.is_some_and(|s| !(s > 0.0)) {
             bad(
                 "slew_per_s",
-                "must be a positive number of duty per second (omit it for no limit)",
+                "must be a positive number of duty per second, or inf for no ramp (omit it for max_accel_m_s2 / max_wheel_speed_m_s)",
             );
+        }
+        if !(finite_positive(self.max_accel_m_s2) && self.max_accel_m_s2 <= 100.0) {
+            bad(
+                "max_accel_m_s2",
+                "must be a number of m/s² above 0 and at most 100",
+            );
+        }
+        if !(self.lag_s.is_finite() && (0.0..=2.0).contains(&self.lag_s)) {
+            bad("lag_s", "must be a number of seconds in 0..=2");
         }
         if !finite_positive(self.wheel_base_m) {
             bad("wheel_base_m", "must be a positive number of metres");
@@ -319,7 +358,7 @@ impl MotorsConfig {
                     timeout: Duration::from_millis(self.timeout_ms),
                     tick: Duration::from_millis(self.tick_ms),
                     shaping: ShapingConfig {
-                        slew: SlewLimiter::new(self.slew_per_s.unwrap_or(f64::INFINITY)),
+                        slew: SlewLimiter::new(self.ramp_per_s()),
                         range,
                         reversal_dwell: Duration::from_millis(self.reversal_dwell_ms),
                     },
@@ -357,6 +396,15 @@ mod tests {
         assert_eq!(setup.plan, None);
         assert_eq!(setup.guard.timeout, Duration::from_millis(250));
         assert!(setup.warnings().is_empty());
+        // The default ramp is the acceleration limit over the top wheel speed: 3 / 0.5.
+        assert_eq!(setup.guard.shaping.slew, SlewLimiter::new(6.0));
+        assert_eq!(c.accel_m_s2(), 3.0);
+        // A slower explicit ramp is the acceleration the robot can follow: 2 * 0.5 m/s.
+        let slow = MotorsConfig {
+            slew_per_s: Some(2.0),
+            ..MotorsConfig::default()
+        };
+        assert_eq!(slow.accel_m_s2(), 1.0);
     }
 
     #[test]
@@ -394,6 +442,8 @@ mod tests {
             max_duty: 1.5,
             min_duty: -0.1,
             slew_per_s: Some(0.0),
+            max_accel_m_s2: 0.0,
+            lag_s: f64::NAN,
             wheel_base_m: -1.0,
             pwm_frequency_hz: 0.0,
             left: pins(Some(12), 5, Some(5)),
@@ -407,7 +457,9 @@ mod tests {
                 "motors.tick_ms: must be 1..=100 ms and below timeout_ms",
                 "motors.max_duty: must be above 0 and at most 1",
                 "motors.min_duty: must be at least 0 and below max_duty",
-                "motors.slew_per_s: must be a positive number of duty per second (omit it for no limit)",
+                "motors.slew_per_s: must be a positive number of duty per second, or inf for no ramp (omit it for max_accel_m_s2 / max_wheel_speed_m_s)",
+                "motors.max_accel_m_s2: must be a number of m/s² above 0 and at most 100",
+                "motors.lag_s: must be a number of seconds in 0..=2",
                 "motors.wheel_base_m: must be a positive number of metres",
                 "motors.right.in2_pin: required by the TB6612FNG",
                 "motors.standby_pin: required by the TB6612FNG",

@@ -8,7 +8,8 @@
 use std::time::{Duration, Instant};
 
 use follower_control::{
-    ControlInput, ControlOutput, Controller, Observation, Region, TrackEstimate, Tracker,
+    ControlInput, ControlOutput, Controller, Observation, Region, RobotModel, Target,
+    TrackEstimate, Tracker,
 };
 use follower_detector::{Detection, Detector, GrayView};
 use follower_motor::plan::PwmLayout;
@@ -129,6 +130,17 @@ pub fn observation(seen: &Seen, t: Duration) -> Observation {
     }
 }
 
+/// The control law's model of the robot from `[motors]`: the top wheel speed, the wheel
+/// base, the lag, and the acceleration the ramp lets it reach.
+pub fn robot_model(motors: &follower_motor::config::MotorsConfig) -> RobotModel {
+    RobotModel {
+        max_speed_m_s: motors.max_wheel_speed_m_s,
+        wheel_base_m: motors.wheel_base_m,
+        lag_s: motors.lag_s,
+        max_accel_m_s2: motors.accel_m_s2(),
+    }
+}
+
 /// One control cycle.
 #[derive(Clone, Copy, Debug)]
 pub struct Cycle {
@@ -146,17 +158,21 @@ pub struct Guidance {
     controller: Controller,
     mixer: Mixer,
     shaping: ShapingConfig,
+    robot: RobotModel,
 }
 
 impl Guidance {
-    /// Guidance with `setup`'s `[tracking]`, `[control]` and `[motors]` settings.
+    /// Guidance with `setup`'s `[tracking]`, `[control]` and `[motors]` settings (the
+    /// robot model: top wheel speed, wheel base, lag, and the acceleration the ramp allows).
     pub fn new(setup: &Settings) -> Result<Self, Error> {
         let motors = setup.motor_setup(PwmLayout::Bcm283x)?;
+        let robot = robot_model(&setup.motors);
         Ok(Self {
             tracker: Tracker::new(setup.tracking)?,
-            controller: Controller::new(setup.control)?,
+            controller: Controller::with_robot(setup.control, robot)?,
             mixer: motors.mixer,
             shaping: motors.guard.shaping,
+            robot,
         })
     }
 
@@ -182,7 +198,12 @@ impl Guidance {
         let track = self.tracker.estimate(t);
         let control = self.controller.update(&ControlInput {
             t,
-            target: track.map(|e| (e.distance_m, e.bearing_deg)),
+            target: track.map(|e| Target {
+                distance_m: e.distance_m,
+                bearing_deg: e.bearing_deg,
+                distance_rate_m_s: e.distance_rate_m_s,
+                bearing_rate_deg_s: e.bearing_rate_deg_s,
+            }),
         });
         // Mixing fails only on a non-finite velocity, which the controller never gives:
         // stop if it ever does.
@@ -190,6 +211,14 @@ impl Guidance {
             .mixer
             .mix(control.linear_m_s, control.angular_rad_s)
             .unwrap_or(DifferentialCommand::STOP);
+        // What the mixed command asks of the robot (less than the law's output when a wheel
+        // saturated), for the law's model of its own motion.
+        let vmax = self.robot.max_speed_m_s;
+        let (left, right) = (command.left() * vmax, command.right() * vmax);
+        self.controller.sent(
+            (left + right) / 2.0,
+            (right - left) / self.robot.wheel_base_m,
+        );
         Cycle {
             track,
             control,

@@ -49,6 +49,11 @@ pub(super) fn control(s: &mut Section<'_>) -> (ControlConfig, f64) {
     s.set("search_after_s", &mut c.search_after_s);
     s.set("search_rad_s", &mut c.search_rad_s);
     s.set("search_max_s", &mut c.search_max_s);
+    if let Some(b) = s.named("close_behaviour") {
+        c.close_behaviour = b;
+    }
+    s.set("back_away_max_m_s", &mut c.back_away_max_m_s);
+    s.set("feed_forward", &mut c.feed_forward);
     let rate = s
         .checked(
             "rate_hz",
@@ -88,6 +93,29 @@ mod tests {
                 "control.follow",
                 "control.max_linear_m_s",
                 "control.min_distance_m"
+            ]
+        );
+        let c = Config::parse(
+            "[control]\nclose_behaviour = \"hold\"\nback_away_max_m_s = 0.1\nfeed_forward = 0\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(
+            c.control.close_behaviour,
+            follower_control::CloseBehaviour::Hold
+        );
+        assert_eq!(
+            (c.control.back_away_max_m_s, c.control.feed_forward),
+            (0.1, 0.0)
+        );
+        assert_eq!(
+            texts(
+                "[control]\nclose_behaviour = \"flee\"\nback_away_max_m_s = -1\nfeed_forward = 3\n"
+            ),
+            [
+                "control.close_behaviour: must be \"back_away\" or \"hold\", got \"flee\"",
+                "control.back_away_max_m_s: must be a number in 0..=10, got -1",
+                "control.feed_forward: must be a number in 0..=2, got 3",
             ]
         );
         assert_eq!(

@@ -23,6 +23,9 @@ pub fn ms(v: u64) -> Duration {
 pub fn settings() -> Settings {
     let mut s = Settings::from_config(None).expect("default settings");
     s.control_rate_hz = 25.0;
+    // No ramp: these tests time the safety stops and the law's commands to the tick, which
+    // the default ramp (several ticks from stop to full) would spread out.
+    s.motors.slew_per_s = Some(f64::INFINITY);
     s
 }
 
