@@ -270,6 +270,15 @@ pub struct SimArgs {
     /// settings of the simulated robot.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Instead of one scenario: N robots drawn from ranges, each through every population
+    /// scenario, the spread of the metrics as one JSON object (docs/simulation.md; 10 for a
+    /// quick check, 50 for the full population); with --out, also population.json, runs.jsonl
+    /// and run.svg.
+    #[arg(long, value_name = "N", conflicts_with = "scenario", value_parser = clap::value_parser!(u32).range(1..=10000))]
+    pub population: Option<u32>,
+    /// Seed of the population's robots.
+    #[arg(long, default_value_t = 1, requires = "population")]
+    pub seed: u64,
 }
 
 /// `follower render`.

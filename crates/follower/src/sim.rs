@@ -12,6 +12,7 @@
 //! (one line per frame). Everything is deterministic from the scenario's seed.
 
 mod plot;
+pub mod population;
 
 use std::fs;
 use std::path::Path;
@@ -228,8 +229,81 @@ fn write_outputs(dir: &Path, run: &Run, setup: &Settings) -> anyhow::Result<()> 
     .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// The population's camera: the configuration's when `[camera]` sets a size, else 320 x
+/// 240 px at f = 302 (the default 640 x 480 camera's field of view at a quarter of the
+/// rendering cost).
+fn population_setup(mut setup: Settings) -> Settings {
+    if setup.camera_size.is_none() {
+        setup.camera_size = Some((320, 240));
+        setup.fx /= 2.0;
+        setup.fy /= 2.0;
+    }
+    setup
+}
+
+fn print_line(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.write_all(b"\n"))
+        .and_then(|()| out.flush())
+        .map_err(crate::output::io_error)
+}
+
+/// Runs `follower sim --population N`.
+fn run_population(args: &SimArgs, robots: usize) -> Result<(), CliError> {
+    let setup = population_setup(Settings::from_config(args.config.as_deref())?);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let started = Instant::now();
+    let (report, runs, example) = population::run(&setup, robots, args.seed, threads)?;
+    let text = serde_json::to_string(&report)
+        .context("serialising the population")
+        .map_err(CliError::Runtime)?;
+    if let Some(dir) = &args.out {
+        let write = || -> anyhow::Result<()> {
+            fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            fs::write(
+                dir.join("population.json"),
+                serde_json::to_string_pretty(&report)? + "\n",
+            )?;
+            let mut lines = String::new();
+            for r in &runs {
+                lines += &serde_json::to_string(r)?;
+                lines.push('\n');
+            }
+            fs::write(dir.join("runs.jsonl"), lines)?;
+            if let Some(run) = &example {
+                let title = format!(
+                    "{}, robot 0 (mean error {:.1} %)",
+                    run.metrics.scenario,
+                    run.metrics.mean_error_fraction.unwrap_or(f64::NAN) * 100.0
+                );
+                let svg = population::svg(
+                    run,
+                    &title,
+                    setup.control.follow_distance_m,
+                    setup.control.min_distance_m,
+                );
+                fs::write(dir.join("run.svg"), svg)?;
+            }
+            Ok(())
+        };
+        write().map_err(CliError::Runtime)?;
+    }
+    print_line(&text)?;
+    eprintln!(
+        "sim: {robots} robots x {} scenarios in {:.1} s on {threads} threads",
+        report.scenarios.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 /// Runs `follower sim`.
 pub fn run(args: &SimArgs) -> Result<(), CliError> {
+    if let Some(robots) = args.population {
+        return run_population(args, robots as usize);
+    }
     let setup = Settings::from_config(args.config.as_deref())?;
     let scenario = load_scenario(args.scenario.as_deref())?;
     let started = Instant::now();

@@ -12,7 +12,9 @@
 //!   occlusions) and the shipped scenarios, embedded;
 //! - [`closed_loop`]: one run's world: renders the camera view each frame and advances by one
 //!   frame period given the motor duty;
-//! - [`metrics`]: how well a run followed (the `follower sim` metrics).
+//! - [`metrics`]: how well a run followed (the `follower sim` metrics);
+//! - [`population`]: robots drawn from ranges and the scenarios of the robustness runs
+//!   (`follower sim --population N`).
 //!
 //! The renderer is its own crate because everything that tests perception needs it (the
 //! detector's and the pose's tests and benches, `follower render`), while only the closed
@@ -23,6 +25,7 @@
 pub mod closed_loop;
 mod error;
 pub mod metrics;
+pub mod population;
 pub mod robot;
 pub mod scenario;
 pub mod world;
