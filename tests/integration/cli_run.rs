@@ -61,8 +61,9 @@ fn dry_run_follows_the_bundled_recording_and_stops_when_the_marker_is_gone() {
     // Too far ahead: forward on both wheels, no turn.
     let r = at(&log, 1.0);
     assert!(r.left > 0.3 && (r.left - r.right).abs() < 0.02, "{r:?}");
-    // The marker moves right: turning right (left wheel faster).
-    let r = at(&log, 3.2);
+    // The marker moves right: turning right (left wheel faster; the ramp spreads the turn's
+    // start over a few commands).
+    let r = at(&log, 3.4);
     assert!(r.left > r.right + 0.1 && r.right > 0.0, "{r:?}");
     // Through the 0.3 s occlusion the robot keeps going (the tracker predicts).
     let r = at(&log, 3.7);
@@ -71,7 +72,8 @@ fn dry_run_follows_the_bundled_recording_and_stops_when_the_marker_is_gone() {
     let r = at(&log, 5.4);
     assert!(r.left.max(r.right) < 0.5 * at(&log, 1.0).left, "{r:?}");
     // Gone after about 5.9 s (last frame with the marker): stopped within the lost timeout
-    // (0.4 s) plus a control period and a generous allowance for a loaded machine.
+    // (0.4 s), the default ramp down from full duty (1/6 s) plus a control period and a
+    // generous allowance for a loaded machine.
     let last = *log.last().unwrap();
     assert_eq!(
         (last.left, last.right),
@@ -86,7 +88,7 @@ fn dry_run_follows_the_bundled_recording_and_stops_when_the_marker_is_gone() {
         .unwrap()
         .t_s;
     assert!(
-        stop_t > 5.9 && stop_t < 5.9 + 0.4 + 0.5,
+        stop_t > 5.9 && stop_t < 5.9 + 0.4 + 1.0 / 6.0 + 0.5,
         "stopped at {stop_t} s"
     );
 }

@@ -14,7 +14,10 @@ pub fn sim_config() -> PathBuf {
 }
 
 fn sim(scenario: &str, out: Option<&Path>) -> serde_json::Value {
-    let config = sim_config();
+    sim_with(scenario, out, sim_config())
+}
+
+fn sim_with(scenario: &str, out: Option<&Path>, config: PathBuf) -> serde_json::Value {
     let mut args = vec![
         "sim".into(),
         "--scenario".into(),
@@ -104,9 +107,21 @@ fn occlusions_are_bridged_and_the_marker_is_found_again() {
 
 #[test]
 fn leaving_the_view_stops_the_robot_until_the_search_finds_the_marker() {
+    // The default law turns after the marker fast enough to find it again before its
+    // search would start (docs/simulation.md); feedback alone and an early search exercise
+    // the lost -> search path tested here.
     let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("feedback.toml");
+    let shipped = std::fs::read_to_string(sim_config()).unwrap();
+    std::fs::write(
+        &config,
+        shipped
+            .replace("feed_forward = 1.0", "feed_forward = 0.0")
+            .replace("search_after_s = 2.0", "search_after_s = 0.1"),
+    )
+    .unwrap();
     let out = dir.path().join("out");
-    let m = sim("leave_view", Some(&out));
+    let m = sim_with("leave_view", Some(&out), config);
     assert_followed(&m);
     // The target was lost and the robot stood still (under 2 cm/s) within a second.
     let stop = m["lost_stop_s"].as_f64().expect("the target was lost");
@@ -120,12 +135,19 @@ fn leaving_the_view_stops_the_robot_until_the_search_finds_the_marker() {
     let first_lost = modes.iter().position(|&x| x == "lost").expect("lost");
     let search = modes.iter().position(|&x| x == "search").expect("searched");
     assert!(search > first_lost);
-    // While lost (before searching) the commanded duty is zero.
-    for l in &trace[first_lost..search] {
-        assert_eq!(
-            (l["left"].as_f64(), l["right"].as_f64()),
-            (Some(0.0), Some(0.0))
-        );
+    // While lost (before searching) the duty ramps down (the default ramp: stop to full in
+    // 1/6 s, 5 frames at 30 fps) and then stays zero.
+    let duty = |l: &serde_json::Value| {
+        l["left"]
+            .as_f64()
+            .unwrap()
+            .abs()
+            .max(l["right"].as_f64().unwrap().abs())
+    };
+    let lost = &trace[first_lost..search];
+    assert!(lost.windows(2).all(|w| duty(&w[1]) <= duty(&w[0])));
+    for l in lost.iter().skip(6) {
+        assert_eq!(duty(l), 0.0, "{l}");
     }
     // The search found it again, and the robot followed it to the end.
     assert_eq!(m["unreacquired"], 0, "{m}");
