@@ -294,7 +294,7 @@ impl MotorsConfig {
         if !(self.min_duty >= 0.0 && (!max_ok || self.min_duty < self.max_duty)) {
             bad("min_duty", "must be at least 0 and below max_duty");
         }
-        if self.slew_per_s.is_some_and(|s| !(s > 0.0)) {
+        if self.slew_per_s.is_some_and(|s| s.is_nan() || s <= 0.0) {
             bad(
                 "slew_per_s",
                 "must be a positive number of duty per second, or inf for no ramp (omit it for max_accel_m_s2 / max_wheel_speed_m_s)",

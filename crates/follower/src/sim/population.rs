@@ -21,6 +21,9 @@ use serde::Serialize;
 use super::{simulate, Run};
 use crate::error::CliError;
 
+/// A finished job: robot index, scenario index, the run.
+type JobResult = (usize, usize, Result<Run, CliError>);
+
 /// One robot's run of one scenario.
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotRun {
@@ -143,7 +146,7 @@ pub fn run(
         .flat_map(|r| (0..scenarios.len()).map(move |s| (r, s)))
         .collect();
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<(usize, usize, Result<Run, CliError>)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<JobResult>> = Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1) {
             scope.spawn(|| loop {
