@@ -6,12 +6,18 @@
 //!   black blobs, clusters of small dark dots — circle-like distractors — rings and thick
 //!   lines), each antialiased through its analytic signed distance;
 //! * [`Background::Image`]: a supplied photograph, stretched to the frame (bilinear), so a
-//!   caller that loads images (the CLI) can use real backgrounds without this crate doing I/O.
+//!   caller that loads images (the CLI) can use real backgrounds without this crate doing I/O;
+//! * [`Background::Pattern`]: a dot lattice, perforated panel or polka dots on a plane in
+//!   perspective ([`crate::pattern`]), over another background;
+//! * [`Background::Foliage`]: a foliage-like texture of overlapping leaves (elongated
+//!   ellipses of random shade and direction) over dark value noise: many small blobs of every
+//!   size and contrast, the gaps between them dark and irregular.
 
 use rand::Rng;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
+use super::pattern::Pattern;
 use super::{Camera, GrayImage, SceneError};
 
 /// The background behind the targets.
@@ -27,6 +33,18 @@ pub enum Background {
     },
     /// A grayscale picture (0..255 read as reflectance 0..1), stretched to fill the frame.
     Image(GrayImage),
+    /// A dot pattern drawn over another background.
+    Pattern {
+        /// What lies behind (and around a bounded panel).
+        base: Box<Background>,
+        /// The dots.
+        pattern: Pattern,
+    },
+    /// Foliage-like texture; `leaf_px` is the typical leaf length in pixels (2..=200).
+    Foliage {
+        /// Typical leaf length, pixels.
+        leaf_px: f64,
+    },
 }
 
 impl Default for Background {
@@ -66,6 +84,18 @@ impl Background {
                     ),
                 ))
             }
+            Background::Pattern { base, pattern } => {
+                base.validate()?;
+                pattern.validate()
+            }
+            Background::Foliage { leaf_px }
+                if !(leaf_px.is_finite() && (2.0..=200.0).contains(leaf_px)) =>
+            {
+                Err(SceneError::new(
+                    "background.leaf_px",
+                    format!("must be in 2..=200, got {leaf_px}"),
+                ))
+            }
             _ => Ok(()),
         }
     }
@@ -101,6 +131,18 @@ impl Background {
                 } else {
                     stretch(img, w, h, out);
                 }
+            }
+            Background::Pattern { base, pattern } => {
+                base.fill(camera, super::sub_seed(seed, 1), out);
+                pattern.draw(camera, super::sub_seed(seed, 2), out);
+            }
+            Background::Foliage { leaf_px } => {
+                let leaf = if leaf_px.is_finite() {
+                    leaf_px.clamp(2.0, 200.0)
+                } else {
+                    10.0
+                };
+                foliage(w, h, leaf, seed, out);
             }
         }
     }
@@ -461,6 +503,47 @@ fn clutter_with(
     }
 }
 
+/// Most leaves one foliage frame draws.
+const MAX_LEAVES: usize = 40_000;
+
+/// The foliage texture: dark value noise, then leaves enough to cover the frame about twice
+/// (each an ellipse of length `leaf * 0.6..1.4` and width a quarter to a half of that, in a
+/// random direction, a random shade from deep shadow to sunlit).
+fn foliage(w: usize, h: usize, leaf: f64, seed: u64, out: &mut [f32]) {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let noise = ValueNoise::new(w, h, (leaf * 3.0).max(4.0), &mut rng);
+    let base: f32 = rng.gen_range(0.05..0.25);
+    for y in 0..h {
+        for x in 0..w {
+            out[y * w + x] = base + 0.08 * noise.at(x as f64, y as f64);
+        }
+    }
+    let leaf_area = std::f64::consts::PI * (leaf / 2.0) * (leaf / 2.0) * 0.375;
+    let count = ((2.0 * (w * h) as f64 / leaf_area) as usize).min(MAX_LEAVES);
+    let (fw, fh) = (w as f64, h as f64);
+    for _ in 0..count {
+        let c = [
+            rng.gen_range(-0.02 * fw..1.02 * fw),
+            rng.gen_range(-0.02 * fh..1.02 * fh),
+        ];
+        let length = leaf * rng.gen_range(0.6..1.4);
+        let ax = [length / 2.0, length / 2.0 * rng.gen_range(0.25..0.5)];
+        let value = rng.gen_range(0.04f32..0.8);
+        paint(
+            out,
+            w,
+            h,
+            &Shape::Ellipse {
+                c,
+                ax,
+                dir: random_dir(&mut rng),
+            },
+            value,
+            1.0,
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -516,6 +599,33 @@ mod tests {
         assert_eq!(out[0], 0.0);
         assert_eq!(out[639], 1.0);
         assert!(Background::Image(GrayImage::default()).validate().is_err());
+    }
+
+    #[test]
+    fn patterns_and_foliage() {
+        use crate::pattern::Lattice;
+        let cam = Camera::default();
+        let pattern = Pattern::facing(&cam, Lattice::Square, 20.0, 1.0);
+        let bg = Background::Pattern {
+            base: Box::new(Background::Flat(0.3)),
+            pattern,
+        };
+        assert!(bg.validate().is_ok());
+        let out = filled(&bg, 1);
+        assert!((out[240 * 640 + 320] - 0.06).abs() < 1e-4);
+        let bad = Background::Pattern {
+            base: Box::new(Background::Clutter { density: -1.0 }),
+            pattern,
+        };
+        assert!(bad.validate().is_err());
+        let leaves = Background::Foliage { leaf_px: 12.0 };
+        assert!(leaves.validate().is_ok());
+        let a = filled(&leaves, 4);
+        assert_eq!(a, filled(&leaves, 4));
+        let mean = a.iter().sum::<f32>() / a.len() as f32;
+        let var = a.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / a.len() as f32;
+        assert!(var.sqrt() > 0.1, "std {}", var.sqrt());
+        assert!(Background::Foliage { leaf_px: 1.0 }.validate().is_err());
     }
 
     #[test]

@@ -18,7 +18,9 @@
 //! * [`camera`]: the pinhole camera (OpenCV pixel convention);
 //! * [`pose`]: where a target is and how it is turned (the evaluation set's convention);
 //! * [`target`]: paper and discs, in target units (the marker, its mirror image, decoys);
-//! * [`background`]: flat, procedural clutter, or a supplied photograph;
+//! * [`background`]: flat, procedural clutter, foliage, a supplied photograph, or a dot
+//!   pattern over one of them;
+//! * [`pattern`]: dot lattices, perforated panels and polka dots on a plane in perspective;
 //! * [`effects`]: lighting, blur, noise and exposure, applied in linear light;
 //! * [`truth`]: exact projections (circle conics) and the truth records;
 //! * [`render`]: rasterising targets by inverse homography with edge-only supersampling;
@@ -49,6 +51,7 @@ pub mod camera;
 pub mod effects;
 pub mod image;
 pub mod math;
+pub mod pattern;
 pub mod pose;
 pub mod render;
 pub mod target;
@@ -59,6 +62,7 @@ pub use background::{Background, RoundKind, RoundShape};
 pub use camera::Camera;
 pub use effects::{Effects, Gradient, LightSpot, MotionBlur, Shadow};
 pub use image::GrayImage;
+pub use pattern::{Lattice, Pattern};
 pub use pose::MarkerPose;
 pub use target::{Disc, Target, TargetKind, DEFAULT_INK, DEFAULT_PAPER};
 pub use truth::{CircleTruth, Ellipse, TargetTruth};
