@@ -64,11 +64,16 @@ pub enum Command {
     /// Compare cc, cc+classifier, hough and hough+classifier on a truth-annotated directory.
     #[cfg(feature = "research")]
     Compare(crate::compare::CompareArgs),
+    /// The detector's generalization check on rendered frames: detection-rate curves (blur,
+    /// shadow, exposure, tilt, size), a marker-free corpus' false alarms and the confidence
+    /// calibration; one JSON object on stdout, tables on stderr.
+    #[cfg(feature = "research")]
+    Generalize(crate::generalize::GeneralizeArgs),
 }
 
 /// A parser of one of `T`'s names (the detector's [`Backend`], [`ClassifierChoice`]): the
 /// names, and the help's list of them, are the detector's own.
-fn by_name<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+pub(crate) fn by_name<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
 where
     T: FromStr<Err = UnknownName> + Clone + Send + Sync + 'static,
 {
@@ -359,7 +364,7 @@ mod tests {
 
     #[test]
     fn research_commands_come_with_the_research_feature() {
-        for name in ["sim", "render", "train", "compare"] {
+        for name in ["sim", "render", "train", "compare", "generalize"] {
             let present = Cli::command().find_subcommand(name).is_some();
             assert_eq!(present, cfg!(feature = "research"), "{name}");
         }

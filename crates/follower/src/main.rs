@@ -3,7 +3,8 @@
 //! The `follower` command-line tool: the on-robot daemon (`run`), the lockstep bridge
 //! (`step`), the detector on recorded frames (`detect`, `bench`), recording and listing
 //! cameras (`record`, `cameras`), calibration, the marker's print (`marker`), configuration
-//! checks (`check-config`), and the research tools (`sim`, `render`, `train`, `compare`).
+//! checks (`check-config`), and the research tools (`sim`, `render`, `train`, `compare`,
+//! `generalize`).
 //!
 //! The research tools, and the PNG plots of `calibrate --plot`, come with the `research`
 //! feature (on by default). The robot's build, `--no-default-features`, has neither: its
@@ -26,6 +27,8 @@ mod detect;
 mod error;
 #[cfg(feature = "research")]
 mod font;
+#[cfg(feature = "research")]
+mod generalize;
 mod inputs;
 mod logging;
 mod marker_svg;
@@ -50,7 +53,7 @@ use crate::error::CliError;
 
 /// The subcommands that only a build with the `research` feature has.
 #[cfg(not(feature = "research"))]
-const RESEARCH_COMMANDS: [&str; 4] = ["sim", "render", "train", "compare"];
+const RESEARCH_COMMANDS: [&str; 5] = ["sim", "render", "train", "compare", "generalize"];
 
 fn main() -> ExitCode {
     #[cfg(not(feature = "research"))]
@@ -87,6 +90,8 @@ fn main() -> ExitCode {
         Command::Train(args) => train::run(args),
         #[cfg(feature = "research")]
         Command::Compare(args) => compare::run(args),
+        #[cfg(feature = "research")]
+        Command::Generalize(args) => generalize::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -204,12 +204,13 @@ fn stretch(img: &GrayImage, w: usize, h: usize, out: &mut [f32]) {
     let px = |x: usize, y: usize| f32::from(img.data[y * img.width + x]) / 255.0;
     for y in 0..h {
         let fy = ((y as f64 + 0.5) * sy - 0.5).clamp(0.0, (img.height - 1) as f64);
-        let y0 = fy.floor() as usize;
+        // fy and fx are clamped to >= 0: truncation is the floor.
+        let y0 = fy as usize;
         let y1 = (y0 + 1).min(img.height - 1);
         let ty = (fy - y0 as f64) as f32;
         for x in 0..w {
             let fx = ((x as f64 + 0.5) * sx - 0.5).clamp(0.0, (img.width - 1) as f64);
-            let x0 = fx.floor() as usize;
+            let x0 = fx as usize;
             let x1 = (x0 + 1).min(img.width - 1);
             let tx = (fx - x0 as f64) as f32;
             let a = px(x0, y0) * (1.0 - tx) + px(x1, y0) * tx;
@@ -238,7 +239,9 @@ impl ValueNoise {
 
     fn at(&self, x: f64, y: f64) -> f32 {
         let (gx, gy) = (x / self.cell, y / self.cell);
-        let (ix, iy) = (gx.floor() as usize, gy.floor() as usize);
+        // A float-to-integer cast saturates at 0 and truncates, which is the floor for the
+        // non-negative coordinates of the frame, without a libm call per octave and pixel.
+        let (ix, iy) = (gx as usize, gy as usize);
         let s = |t: f64| (t * t * (3.0 - 2.0 * t)) as f32;
         let (tx, ty) = (s(gx - ix as f64), s(gy - iy as f64));
         let v = |i: usize, j: usize| self.values.get(j * self.cols + i).copied().unwrap_or(0.0);

@@ -360,7 +360,8 @@ pub(crate) fn apply_blur(e: &Effects, w: usize, h: usize, buf: &mut Vec<f32>) {
 fn bilinear_clamped(src: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
     let x = x.clamp(0.0, (w - 1) as f64);
     let y = y.clamp(0.0, (h - 1) as f64);
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    // Clamped to >= 0: truncation is the floor.
+    let (x0, y0) = (x as usize, y as usize);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (tx, ty) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
     let a = src[y0 * w + x0] * (1.0 - tx) + src[y0 * w + x1] * tx;

@@ -251,7 +251,8 @@ impl Pattern {
                     c[1] += self.jitter * (2.0 * h2 - 1.0);
                     r *= 1.0 + self.size_jitter * (2.0 * h3 - 1.0);
                 }
-                best = best.min((p[0] - c[0]).hypot(p[1] - c[1]) - r);
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                best = best.min((dx * dx + dy * dy).sqrt() - r);
             }
         }
         best
