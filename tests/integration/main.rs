@@ -7,6 +7,7 @@ mod cli_calibrate;
 mod cli_compare;
 mod cli_config;
 mod cli_detect;
+mod cli_generalize;
 mod cli_marker;
 mod cli_record;
 mod cli_render;
