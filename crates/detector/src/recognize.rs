@@ -321,6 +321,7 @@ impl Recognizer {
             four_corner_test(&h)?;
         }
         let paper_frac = paper_evidence(img, &hom, &h, &edge, &self.paper_grid)?;
+        not_part_of_a_lattice(img, &hom, &h)?;
         if count == 4 {
             hom = correct_perspective(&mut h, hom)?;
         }
@@ -492,10 +493,16 @@ const MIN_LOCAL_LIGHT: f64 = 0.2;
 /// levels judge the circle.
 const MAX_SHADOW_LIGHT: f64 = 0.8;
 
-/// Largest spread, as a share of the local paper-to-ink contrast, between the second darkest point
-/// of a missing circle's ring and the ring's lower quartile for the ring to count as
-/// shadowed paper.
+/// Largest distance, as a share of the local paper-to-ink contrast (plus [`RING_NOISE`]),
+/// from the ring's lower quartile at which a ring point still counts as shadowed paper.
 const MAX_RING_SPREAD: f64 = 0.35;
+
+/// Grey levels of sensor noise allowed on the shadowed paper's level.
+const RING_NOISE: f64 = 6.0;
+
+/// Least share of a missing circle's ring that must be shadowed paper or lit paper for the
+/// ring to count as a shadow's (the rest: penumbra where the edge crosses the ring).
+const MIN_TWO_LEVEL_SHARE: f64 = 0.8;
 
 /// Ink and paper levels at the missing circle `role`: the paper is the lower quartile of 16
 /// points on a ring 0.4 units outside the circle (on the marker's paper, clear of every
@@ -542,13 +549,84 @@ fn local_levels(
     if light < MIN_LOCAL_LIGHT || !is_positive(local - local_ink) {
         return None;
     }
-    // Shadowed paper is even: its darkest ring points (but one: the paper edge may darken
-    // one where the print has no margin) lie close to the quartile. A ring
-    // that spreads (texture or noise round a phantom) keeps the seen levels.
-    if ring[1] < local - MAX_RING_SPREAD * (local - local_ink) {
+    // A shadow leaves two levels on the ring: the shadowed paper, even, and the lit paper
+    // where the shadow's edge cuts the ring, with at most a few points of penumbra between.
+    // A ring that takes other levels (dots of a lattice, texture or noise round a phantom)
+    // is not shadowed paper, and keeps the seen levels.
+    let spread = MAX_RING_SPREAD * (local - local_ink) + RING_NOISE;
+    let two_level = ring
+        .iter()
+        .filter(|&&v| (v - local).abs() <= spread || v >= MAX_SHADOW_LIGHT * paper)
+        .count();
+    // And the darkest ring points (but one: the paper's edge may darken one where the
+    // print has no margin) lie close to the quartile: noise spreads them.
+    if (two_level as f64) < MIN_TWO_LEVEL_SHARE * n as f64
+        || ring[1] < local - MAX_RING_SPREAD * (local - local_ink)
+    {
         return Some((ink, paper));
     }
     Some((local_ink, local))
+}
+
+/// Where a regular dot pattern would continue the four circles, marker units: one step of
+/// the circles' own spacing (4 units) beyond each, along the square's sides.
+const LATTICE_STEPS: [[f64; 2]; 8] = [
+    [-2.0, 2.0],
+    [2.0, -2.0],
+    [6.0, -2.0],
+    [10.0, 2.0],
+    [10.0, 6.0],
+    [6.0, 10.0],
+    [2.0, 10.0],
+    [-2.0, 6.0],
+];
+
+/// Radius, marker units, of the ring round a continuation point that must be bright for a
+/// dark point there to count as a dot: clear of a dot of the largest circle's size (1.5)
+/// and of the pattern's next dots (4 units away).
+const LATTICE_RING: f64 = 2.0;
+
+/// Refuses four (three, two) circles that are one cell of a regular pattern of dots: a
+/// lattice's dots (a speaker grille, a perforated panel, polka dots) can be measured into
+/// the marker's size ratios, and one cell of it has paper between its four dots. The
+/// marker's paper ends 2 units beyond its circles, so the pattern's next dots, 4 units on,
+/// lie outside it: where most of the eight places a lattice would continue to hold a dark
+/// dot with a bright ring round it, the circles are the pattern's, not the marker's. A
+/// marker on a plain dark background is no dot there (its ring is dark too).
+fn not_part_of_a_lattice(img: &GrayView<'_>, hom: &[[f64; 3]; 3], h: &Hypothesis) -> Option<()> {
+    let (ink, paper) = levels(h);
+    let mid = ink + 0.5 * (paper - ink);
+    let (mut in_view, mut dots) = (0, 0);
+    for p in LATTICE_STEPS {
+        let q = apply_h(hom, p);
+        let Some(centre) = img.sample(q[0], q[1]) else {
+            continue;
+        };
+        let mut ring_seen = 0;
+        let mut ring_bright = 0;
+        for k in 0..8 {
+            let t = k as f64 * PI / 4.0;
+            let u = [p[0] + LATTICE_RING * t.cos(), p[1] + LATTICE_RING * t.sin()];
+            let r = apply_h(hom, u);
+            if let Some(v) = img.sample(r[0], r[1]) {
+                ring_seen += 1;
+                if v > mid {
+                    ring_bright += 1;
+                }
+            }
+        }
+        if ring_seen < 6 {
+            continue;
+        }
+        in_view += 1;
+        if centre < mid && ring_bright >= 6 {
+            dots += 1;
+        }
+    }
+    if in_view >= 4 && 2 * dots > in_view {
+        return None;
+    }
+    Some(())
 }
 
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective

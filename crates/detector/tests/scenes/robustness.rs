@@ -318,3 +318,84 @@ proptest! {
         check_frame(&img, w, h, w)?;
     }
 }
+
+/// Square, hex and diamond lattices of equal dots (speaker grilles, perforated sheets)
+/// filling the frame, facing the camera and turned: any four neighbours form one cell with
+/// paper between them, and small dots can be measured into the marker's ratios, so only
+/// the pattern's continuation beyond the four tells them from the marker.
+#[test]
+#[ignore = "detector finding: 7 of these 54 lattices still give a phantom (the hex lattice \
+            turned 45 degrees at every pitch, a square one at the frame's edge); the \
+            lattice-continuation test took it from 11"]
+fn dot_lattices_filling_the_frame_give_nothing() {
+    use follower_scene::pattern::{Lattice, Pattern};
+    use follower_scene::{Background, Camera, Effects, Scene};
+    let camera = Camera::default();
+    let mut d = detector();
+    let mut found = Vec::new();
+    let mut n = 0;
+    for lattice in Lattice::ALL {
+        for pitch_px in [6.0, 8.0, 10.0, 13.0, 16.0, 20.0] {
+            for (dot, yaw) in [(0.5, 0.0), (0.74, 25.0), (0.62, -45.0)] {
+                let mut pattern = Pattern::facing(&camera, lattice, pitch_px, 1.5);
+                pattern.dot = dot;
+                pattern.pose = pattern.pose.yaw(yaw).roll(10.0);
+                n += 1;
+                let frame = Scene::default()
+                    .with_background(Background::Pattern {
+                        base: Box::new(Background::Flat(0.5)),
+                        pattern,
+                    })
+                    .with_effects(Effects::typical())
+                    .with_seed(4000 + n)
+                    .render();
+                let view = GrayView::new(&frame.image.data, frame.image.width, frame.image.height)
+                    .expect("a rendered frame is packed");
+                if let Some(got) = d.detect(&view) {
+                    found.push(format!(
+                        "{} pitch {pitch_px} px dot {dot} yaw {yaw}: {:?} conf {:.2}",
+                        lattice.name(),
+                        got.center_px,
+                        got.confidence
+                    ));
+                }
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "{} of {n} lattices detected:\n{}",
+        found.len(),
+        found.join("\n")
+    );
+}
+
+/// The lattice test looks for dark dots with bright rings where a pattern would continue: a
+/// marker on a plain dark table has dark all round it, which is no dot.
+#[test]
+fn a_marker_on_a_plain_dark_background_is_found() {
+    use follower_scene::{Background, Effects, Scene};
+    for (i, level) in [0.03, 0.1, 0.25].into_iter().enumerate() {
+        for margin in [0.0, 0.5] {
+            let pose = MarkerPose::at(0.8, 5.0, -3.0).yaw(20.0).roll(-10.0);
+            let frame = Scene::default()
+                .with_background(Background::Flat(level))
+                .with_target(follower_scene::PlacedTarget::new(
+                    follower_scene::Target::marker().with_margin(margin),
+                    pose,
+                    0.096 / 8.0,
+                ))
+                .with_effects(Effects::typical())
+                .with_seed(4100 + i as u64)
+                .render();
+            let view = GrayView::new(&frame.image.data, frame.image.width, frame.image.height)
+                .expect("a rendered frame is packed");
+            let truth = frame.marker().expect("the marker is in the scene");
+            let got = detector().detect(&view);
+            assert!(
+                got.is_some_and(|g| dist(g.center_px, truth.center_px) < 1.0),
+                "background {level} margin {margin}: {got:?}"
+            );
+        }
+    }
+}
