@@ -106,6 +106,35 @@ pub struct GeneralizeArgs {
     /// Worker threads [default: the available cores, at most 4].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub jobs: Option<u32>,
+    /// Score the rendered frames as they are, without the JPEG round trip (quality 40-95,
+    /// drawn per frame) that every frame otherwise goes through, as a camera's MJPEG stream
+    /// and the evaluation set's frames do.
+    #[arg(long)]
+    pub no_jpeg: bool,
+}
+
+/// Least and greatest JPEG quality of the round trip each frame goes through.
+const JPEG_QUALITY: (u8, u8) = (40, 95);
+
+/// `img` encoded as a JPEG of `quality` and decoded again, as a camera's MJPEG stream or a
+/// recording's compressed frames deliver it.
+fn jpeg_round_trip(img: &GrayImage, quality: u8) -> Result<GrayImage, CliError> {
+    let failed = |e: image::ImageError| CliError::Runtime(anyhow!("the JPEG round trip: {e}"));
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality)
+        .encode(
+            &img.data,
+            img.width as u32,
+            img.height as u32,
+            image::ExtendedColorType::L8,
+        )
+        .map_err(failed)?;
+    let decoded = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
+        .map_err(failed)?
+        .to_luma8();
+    let (w, h) = (decoded.width() as usize, decoded.height() as usize);
+    GrayImage::from_raw(w, h, decoded.into_raw())
+        .ok_or_else(|| CliError::Runtime(anyhow!("the JPEG round trip changed the frame's size")))
 }
 
 /// What kind of frame a job renders.
@@ -351,6 +380,7 @@ fn text_page(rng: &mut Pcg64) -> Option<(GrayImage, String)> {
 fn score(
     job: Job,
     seed: u64,
+    jpeg: bool,
     photos: &Photos,
     det: &mut follower_detector::Detector,
     keep: &dyn Fn(&Outcome, &GrayImage),
@@ -387,7 +417,17 @@ fn score(
         });
     };
     let rendered = frame.scene.render();
-    let img = &rendered.image;
+    let mut params = frame.params;
+    let compressed;
+    let img = if jpeg {
+        let quality =
+            scenes::rng_for(seed, &format!("{id}/jpeg")).gen_range(JPEG_QUALITY.0..=JPEG_QUALITY.1);
+        params.jpeg_quality = Some(quality);
+        compressed = jpeg_round_trip(&rendered.image, quality)?;
+        &compressed
+    } else {
+        &rendered.image
+    };
     let view = GrayView::new(&img.data, img.width, img.height)
         .map_err(|e| CliError::Runtime(anyhow!("a rendered frame: {e}")))?;
     let found = det.detect(&view).map(|d| Found {
@@ -408,7 +448,7 @@ fn score(
     let out = Outcome {
         job,
         id,
-        params: frame.params,
+        params,
         found,
         correct,
         error_px,
@@ -514,7 +554,7 @@ pub fn run(args: &GeneralizeArgs) -> Result<(), CliError> {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(&job) = jobs.get(i) else { break };
-                    match score(job, args.seed, &photos, &mut det, &keep) {
+                    match score(job, args.seed, !args.no_jpeg, &photos, &mut det, &keep) {
                         Ok(o) => {
                             if let Ok(mut r) = results.lock() {
                                 r[i] = Some(o);

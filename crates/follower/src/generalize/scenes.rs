@@ -136,6 +136,9 @@ pub struct Params {
     pub gain: f64,
     /// Read noise, levels.
     pub noise: f64,
+    /// Quality of the JPEG round trip the frame went through.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jpeg_quality: Option<u8>,
     /// Light left in the shadow of a hard edge.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shadow_factor: Option<f64>,
