@@ -117,17 +117,20 @@ pub fn configured(setup: &Settings, robot: &DrawnRobot) -> Settings {
 
 fn robot_run(robot: &DrawnRobot, scenario: &Scenario, run: &Run, follow: f64) -> RobotRun {
     let p = robot.params;
+    // Four decimals: far below what the simulation resolves, and the report stays readable
+    // (the spreads are taken of these rounded values). A value that is not finite stays so.
+    let r4 = |x: f64| follower_core::stats::round(x, 4).unwrap_or(x);
     RobotRun {
         robot: robot.index,
-        top_speed_m_s: p.max_wheel_speed_m_s,
-        lag_s: p.time_constant_s,
-        deadband: p.deadband_duty,
-        wheel_gain: p.wheel_gain,
-        fps: robot.fps,
+        top_speed_m_s: r4(p.max_wheel_speed_m_s),
+        lag_s: r4(p.time_constant_s),
+        deadband: r4(p.deadband_duty),
+        wheel_gain: p.wheel_gain.map(r4),
+        fps: r4(robot.fps),
         keeps_up: population::keeps_up(scenario, p.max_wheel_speed_m_s),
-        mean_error_pct: run.metrics.mean_distance_error_m.unwrap_or(f64::NAN) / follow * 100.0,
-        min_distance_m: run.metrics.min_distance_m,
-        reacquire_s: run.metrics.reacquire_s,
+        mean_error_pct: r4(run.metrics.mean_distance_error_m.unwrap_or(f64::NAN) / follow * 100.0),
+        min_distance_m: r4(run.metrics.min_distance_m),
+        reacquire_s: r4(run.metrics.reacquire_s),
     }
 }
 
