@@ -8,6 +8,7 @@
 //! the top speed, the deadband and the lag, but not the per-wheel gain error, which no user
 //! knows. [`Spread`] summarises one metric over the population.
 
+use follower_core::stats::quantile_sorted;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -185,12 +186,11 @@ impl Spread {
             return None;
         }
         v.sort_by(f64::total_cmp);
-        let rank = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
         Some(Self {
             n: v.len(),
             min: v[0],
-            median: rank(0.5),
-            p90: rank(0.9),
+            median: quantile_sorted(&v, 0.5),
+            p90: quantile_sorted(&v, 0.9),
             max: v[v.len() - 1],
         })
     }
