@@ -23,7 +23,7 @@ mod plan;
 mod rig;
 #[cfg(feature = "research")]
 mod sim_rig;
-mod svg;
+pub(super) mod svg;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -30,17 +30,6 @@ fn draw(
     img.save(path).context("cannot write the PNG")
 }
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    if !(lo.is_finite() && hi.is_finite()) {
-        return (0.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.08).max(1e-3);
-    (lo - pad, hi + pad)
-}
-
 /// A named, coloured set of (measured, fitted) points.
 type Series<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
 
@@ -56,7 +45,7 @@ fn panel(
         .iter()
         .flat_map(|s| s.2.iter())
         .flat_map(|p| [p.0, p.1]);
-    let (lo, hi) = range(all);
+    let (lo, hi) = super::drive::svg::span(all);
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 22))
         .margin(16)

@@ -68,7 +68,9 @@ impl Panel {
     }
 }
 
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// The smallest and largest of `values`, padded by 8 % of their range (at least 0.001) so no
+/// point lies on a plot's frame; (0, 1) when there is no finite value.
+pub(in crate::calibrate) fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });
