@@ -438,8 +438,7 @@ fn recover_missing(
                     (0.55 * t.cos(), 0.55 * t.sin())
                 };
                 let u = [role.center()[0] + cs * rho, role.center()[1] + sn * rho];
-                let q = apply_h(hom, u);
-                if let Some(v) = img.sample(q[0], q[1]) {
+                if let Some(v) = sample_mapped(img, hom, u) {
                     in_view += 1;
                     if v < ink + 0.5 * (paper - ink) {
                         dark += 1;
@@ -529,8 +528,7 @@ fn local_levels(
         if !(0.5..=7.5).contains(&u[0]) || !(0.5..=7.5).contains(&u[1]) {
             continue;
         }
-        let q = apply_h(hom, u);
-        if let Some(v) = img.sample(q[0], q[1]) {
+        if let Some(v) = sample_mapped(img, hom, u) {
             ring[n] = v;
             n += 1;
         }
@@ -568,6 +566,12 @@ fn local_levels(
     Some((local_ink, local))
 }
 
+/// The grey level at the image of marker point `u` through `hom`, if it is in the frame.
+fn sample_mapped(img: &GrayView<'_>, hom: &[[f64; 3]; 3], u: [f64; 2]) -> Option<f64> {
+    let q = apply_h(hom, u);
+    img.sample(q[0], q[1])
+}
+
 /// Where a regular dot pattern would continue the four circles, marker units: one step of
 /// the circles' own spacing (4 units) beyond each, along the square's sides.
 const LATTICE_STEPS: [[f64; 2]; 8] = [
@@ -598,8 +602,7 @@ fn not_part_of_a_lattice(img: &GrayView<'_>, hom: &[[f64; 3]; 3], h: &Hypothesis
     let mid = ink + 0.5 * (paper - ink);
     let (mut in_view, mut dots) = (0, 0);
     for p in LATTICE_STEPS {
-        let q = apply_h(hom, p);
-        let Some(centre) = img.sample(q[0], q[1]) else {
+        let Some(centre) = sample_mapped(img, hom, p) else {
             continue;
         };
         let mut ring_seen = 0;
@@ -607,8 +610,7 @@ fn not_part_of_a_lattice(img: &GrayView<'_>, hom: &[[f64; 3]; 3], h: &Hypothesis
         for k in 0..8 {
             let t = k as f64 * PI / 4.0;
             let u = [p[0] + LATTICE_RING * t.cos(), p[1] + LATTICE_RING * t.sin()];
-            let r = apply_h(hom, u);
-            if let Some(v) = img.sample(r[0], r[1]) {
+            if let Some(v) = sample_mapped(img, hom, u) {
                 ring_seen += 1;
                 if v > mid {
                     ring_bright += 1;
@@ -897,8 +899,7 @@ fn paper_check(
     let shadowed = pmax > 1.3 * pmin;
     let (mut seen, mut bright) = (0, 0);
     for &p in points {
-        let q = apply_h(hom, p);
-        let Some(v) = img.sample(q[0], q[1]) else {
+        let Some(v) = sample_mapped(img, hom, p) else {
             continue;
         };
         let level = if shadowed {
@@ -933,8 +934,7 @@ fn paper_on_segment(
         if !clear_of_circles(p, PAPER_CLEARANCE) {
             continue;
         }
-        let q = apply_h(hom, p);
-        let Some(v) = img.sample(q[0], q[1]) else {
+        let Some(v) = sample_mapped(img, hom, p) else {
             break; // past the image edge
         };
         seen += 1;
