@@ -208,9 +208,11 @@ fn needed_len(
     stride: usize,
     bytes_per_pixel: usize,
 ) -> Result<usize, CaptureError> {
-    stride
-        .checked_mul(height - 1)
-        .and_then(|n| n.checked_add(width * bytes_per_pixel))
+    // Checked throughout: a row of `width` pixels may itself overflow (a YUYV width over
+    // half the address space with a stride of `usize::MAX` passes `check_layout`).
+    width
+        .checked_mul(bytes_per_pixel)
+        .and_then(|row| stride.checked_mul(height - 1)?.checked_add(row))
         .ok_or(CaptureError::InvalidSetting {
             field: "stride",
             problem: "frame size overflows",
@@ -501,5 +503,30 @@ mod tests {
         if let Err(e) = e {
             assert!(e.is_frame_error(), "{e:?}");
         }
+    }
+
+    /// Found by the `convert_yuyv` fuzz target: a YUYV width whose row (two bytes a pixel)
+    /// overflows `usize`, with a stride of `usize::MAX` (which passes the stride check), made
+    /// the needed length overflow: a panic with overflow checks, and without them a wrapped
+    /// length of 0 that let `Frame::reshape` ask for `2^63` bytes. Now a typed error.
+    #[test]
+    fn a_row_length_that_overflows_is_an_invalid_setting() {
+        let mut frame = Frame::default();
+        for width in [usize::MAX / 2 + 1, usize::MAX] {
+            let e = yuyv_to_gray(&[0; 16], width, 1, usize::MAX, &mut frame).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    CaptureError::InvalidSetting {
+                        field: "stride",
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
+        let e = luma_plane_to_gray(&[0; 16], usize::MAX, 2, usize::MAX, &mut frame).unwrap_err();
+        assert!(matches!(e, CaptureError::InvalidSetting { .. }), "{e:?}");
+        assert!(frame.data.is_empty());
     }
 }

@@ -26,6 +26,8 @@ struct Slot {
     fresh: bool,
     published: u64,
     dropped: u64,
+    unreadable: u64,
+    source_dropped: u64,
     closed: bool,
 }
 
@@ -137,7 +139,24 @@ impl LatestFrame {
     /// Counts one frame the producer could not read (a corrupt or truncated frame it skipped)
     /// as dropped.
     pub fn count_unreadable(&self) {
-        self.lock().dropped += 1;
+        let mut slot = self.lock();
+        slot.dropped += 1;
+        slot.unreadable += 1;
+    }
+
+    /// Records how many frames the source itself has dropped so far
+    /// ([`FrameSource::dropped_frames`]: a reconnecting source skips bad frames without
+    /// returning them).
+    pub fn set_source_dropped(&self, dropped: u64) {
+        self.lock().source_dropped = dropped;
+    }
+
+    /// Frames that came unreadable (truncated, of the wrong size, undecodable): those the
+    /// producer counted ([`LatestFrame::count_unreadable`]) and those the source dropped
+    /// itself ([`LatestFrame::set_source_dropped`]).
+    pub fn frame_errors(&self) -> u64 {
+        let slot = self.lock();
+        slot.unreadable + slot.source_dropped
     }
 }
 
@@ -165,7 +184,12 @@ impl CaptureThread {
                 if thread_stop.load(Ordering::Relaxed) {
                     break Ok(());
                 }
-                match source.read_into(&mut buffer) {
+                let read = source.read_into(&mut buffer);
+                let dropped = source.dropped_frames();
+                if dropped != 0 {
+                    thread_slot.set_source_dropped(dropped);
+                }
+                match read {
                     Ok(()) => thread_slot.publish(&mut buffer),
                     Err(e) if e.is_end_of_stream() => break Ok(()),
                     Err(e) if e.is_frame_error() => thread_slot.count_unreadable(),
@@ -350,5 +374,34 @@ mod tests {
         // frame but the last was overwritten (nothing took them).
         assert_eq!(slot.published(), 6);
         assert_eq!(slot.dropped(), 3 + 5);
+        assert_eq!(slot.frame_errors(), 3);
+    }
+
+    /// A source that skips its own bad frames (as `Reconnecting` does) and says so.
+    struct Skipping(Counter, u64);
+
+    impl FrameSource for Skipping {
+        fn read_into(&mut self, frame: &mut Frame) -> Result<(), CaptureError> {
+            self.1 += 1;
+            self.0.read_into(frame)
+        }
+
+        fn dropped_frames(&self) -> u64 {
+            self.1 * 2
+        }
+    }
+
+    #[test]
+    fn the_frames_a_source_drops_itself_are_frame_errors_too() {
+        let t = CaptureThread::spawn(Skipping(Counter { n: 0, end: 4 }, 0));
+        let slot = Arc::clone(t.slot());
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        while !slot.is_closed() {
+            assert!(std::time::Instant::now() < deadline, "never ended");
+            std::thread::yield_now();
+        }
+        t.stop().unwrap();
+        // Five reads (four frames and the end), two skipped frames claimed per read.
+        assert_eq!(slot.frame_errors(), 10);
     }
 }

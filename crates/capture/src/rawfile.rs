@@ -293,7 +293,8 @@ impl RawSource {
             return Ok(None);
         }
         let at = u64::from_le_bytes(le8(&trailer[..8]));
-        if at < HEADER_LEN || at + 12 > file_len - 16 {
+        // Checked: the offset is outside data, and may be any number.
+        if at < HEADER_LEN || at.checked_add(12).is_none_or(|end| end > file_len - 16) {
             return Ok(None);
         }
         self.input.seek(SeekFrom::Start(at))?;
@@ -580,6 +581,26 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    /// Found by the `recording_raw` fuzz target: a trailer whose index offset is near
+    /// `u64::MAX` overflowed `offset + 12` (a panic with overflow checks; without them a
+    /// wrapped sum that sent the reader seeking past the end, and the whole recording failed
+    /// to open). Now the index is not trusted and the frames are scanned.
+    #[test]
+    fn a_trailer_offset_near_u64_max_falls_back_to_a_scan() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("r.raw");
+        let frames = write_recording(&p, 3);
+        let mut bytes = std::fs::read(&p).unwrap();
+        let n = bytes.len();
+        for offset in [u64::MAX, u64::MAX - 11, u64::MAX - 5] {
+            bytes[n - 16..n - 8].copy_from_slice(&offset.to_le_bytes());
+            std::fs::write(&p, &bytes).unwrap();
+            let mut src = RawSource::open(&p).unwrap();
+            assert!(!src.was_indexed());
+            assert_eq!(read_all(&mut src), frames);
+        }
     }
 
     #[test]
