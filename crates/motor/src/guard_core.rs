@@ -50,6 +50,7 @@ pub struct GuardCore {
     stale: bool,
     settled: bool,
     halted: bool,
+    held: bool,
 }
 
 impl GuardCore {
@@ -66,6 +67,7 @@ impl GuardCore {
             stale: true,
             settled: true,
             halted: false,
+            held: false,
         }
     }
 
@@ -75,9 +77,9 @@ impl GuardCore {
     }
 
     /// A fresh command arrived at `now`: it becomes the target and feeds the dead-man.
-    /// Ignored once halted.
+    /// Ignored once halted, and while held.
     pub fn command(&mut self, cmd: DifferentialCommand, now: Duration) {
-        if self.halted {
+        if self.halted || self.held {
             return;
         }
         self.target = cmd;
@@ -89,7 +91,7 @@ impl GuardCore {
     /// What to write at `now`: the dead-man's stop once `timeout` has passed since the last
     /// command, else the shaper's next step toward the target while it has not settled.
     pub fn update(&mut self, now: Duration) -> GuardAction {
-        if self.halted || self.stale {
+        if self.halted || self.held || self.stale {
             return GuardAction::Idle;
         }
         if now >= self.last_command + self.config.timeout {
@@ -118,11 +120,36 @@ impl GuardCore {
         GuardAction::Stop
     }
 
+    /// Holds the motors stopped from `now` until [`GuardCore::release`] (an operator's stop:
+    /// the live view's STOP button): an immediate stop like the dead-man's, bypassing the
+    /// ramp; commands are ignored while held. [`GuardAction::Stop`] when the hold begins,
+    /// [`GuardAction::Idle`] when already held or halted.
+    pub fn hold(&mut self, now: Duration) -> GuardAction {
+        if self.halted || self.held {
+            return GuardAction::Idle;
+        }
+        self.held = true;
+        self.stale = true;
+        self.shaper.force_stop(now);
+        GuardAction::Stop
+    }
+
+    /// Ends a hold: the motors stay stopped until the next command, which ramps up from zero
+    /// (like the first command after a dead-man stop).
+    pub fn release(&mut self) {
+        self.held = false;
+    }
+
+    /// True while held ([`GuardCore::hold`]).
+    pub fn is_held(&self) -> bool {
+        self.held
+    }
+
     /// The latest time at which [`GuardCore::update`] must run next (the dead-man's expiry,
     /// or one `tick` from `now` while a ramp is in progress); `None` while nothing is due
     /// before the next command (stale or halted).
     pub fn next_update(&self, now: Duration) -> Option<Duration> {
-        if self.halted || self.stale {
+        if self.halted || self.held || self.stale {
             return None;
         }
         let dead = self.last_command + self.config.timeout;
@@ -230,5 +257,57 @@ mod tests {
         assert_eq!(c.update(ms(7)), GuardAction::Idle);
         assert_eq!(c.next_update(ms(7)), None);
         assert!(c.is_halted());
+    }
+
+    #[test]
+    fn a_hold_stops_at_once_ignores_commands_and_a_release_ramps_from_zero() {
+        let config = GuardConfig {
+            shaping: ShapingConfig {
+                slew: SlewLimiter::new(1.0),
+                ..ShapingConfig::default()
+            },
+            ..GuardConfig::default()
+        };
+        let mut core = GuardCore::new(config, ms(0));
+        core.command(cmd(0.5, 0.5), ms(0));
+        core.update(ms(0));
+        // Ramp at 1 duty/s: 0.2 after 200 ms of 10 ms steps.
+        let mut last = GuardAction::Idle;
+        for t in (10..=200).step_by(10) {
+            core.command(cmd(0.5, 0.5), ms(t));
+            last = core.update(ms(t));
+        }
+        let GuardAction::Write(ramped) = last else {
+            panic!("ramping: {last:?}")
+        };
+        assert!((ramped.left() - 0.2).abs() < 1e-9, "{ramped:?}");
+        // The hold is immediate: a stop now, not a ramp down.
+        assert_eq!(core.hold(ms(205)), GuardAction::Stop);
+        assert!(core.is_held());
+        assert_eq!(core.hold(ms(206)), GuardAction::Idle, "already held");
+        core.command(cmd(0.5, 0.5), ms(210));
+        assert_eq!(core.update(ms(210)), GuardAction::Idle);
+        assert_eq!(core.next_update(ms(210)), None);
+        // Released: nothing moves until the next command, which ramps up from zero.
+        core.release();
+        assert!(!core.is_held());
+        assert_eq!(core.update(ms(300)), GuardAction::Idle);
+        core.command(cmd(0.5, 0.5), ms(300));
+        assert_eq!(
+            core.update(ms(300)),
+            GuardAction::Idle,
+            "dt = 0 on the first step"
+        );
+        core.command(cmd(0.5, 0.5), ms(400));
+        let GuardAction::Write(ramped) = core.update(ms(400)) else {
+            panic!("ramping from zero")
+        };
+        assert!((ramped.left() - 0.1).abs() < 1e-9, "{ramped:?}");
+        // A halt still wins over a hold.
+        core.hold(ms(410));
+        assert_eq!(core.halt(ms(420)), GuardAction::Stop);
+        core.release();
+        core.command(cmd(0.5, 0.5), ms(430));
+        assert_eq!(core.update(ms(430)), GuardAction::Idle);
     }
 }

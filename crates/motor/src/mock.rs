@@ -162,6 +162,7 @@ pub struct MockDriver {
     sink: Option<(Option<PathBuf>, Box<dyn Write + Send>)>,
     fail_after: Option<u64>,
     applied: u64,
+    in_memory: bool,
 }
 
 impl std::fmt::Debug for MockDriver {
@@ -195,6 +196,7 @@ impl MockDriver {
             sink: None,
             fail_after: None,
             applied: 0,
+            in_memory: true,
         }
     }
 
@@ -212,6 +214,14 @@ impl MockDriver {
         })?;
         self.sink = Some((Some(path.to_path_buf()), Box::new(BufWriter::new(file))));
         Ok(self)
+    }
+
+    /// Keeps no record in memory (the [`MockLog`] stays empty), only writing to the sink: for
+    /// a run of unbounded length (`follower run --dry-run --loop`), whose log would
+    /// otherwise grow by a record per command (about 3 MiB an hour at 40 commands a second).
+    pub fn sink_only(mut self) -> Self {
+        self.in_memory = false;
+        self
     }
 
     /// Makes every non-stop command after the first `n` applied ones fail (stops still
@@ -249,7 +259,9 @@ impl MotorDriver for MockDriver {
             left: cmd.left(),
             right: cmd.right(),
         };
-        self.log.lock().push(record);
+        if self.in_memory {
+            self.log.lock().push(record);
+        }
         self.applied += 1;
         if let Some((path, out)) = &mut self.sink {
             let line = serde_json::to_string(&record).map_err(|e| MotorError::LogIo {
@@ -366,6 +378,22 @@ mod tests {
             read_motor_log_file(Path::new("/nonexistent/motor.jsonl")),
             Err(MotorError::LogIo { path: Some(_), .. })
         ));
+    }
+
+    #[test]
+    fn a_sink_only_mock_writes_every_line_and_keeps_nothing_in_memory() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("motor.jsonl");
+        let mut m = MockDriver::with_clock(ManualClock::new())
+            .sink_only()
+            .write_to_file(&path)
+            .unwrap();
+        for i in 0..100 {
+            m.apply(cmd(f64::from(i) / 100.0, 0.0)).unwrap();
+        }
+        m.stop().unwrap();
+        assert_eq!(read_motor_log_file(&path).unwrap().len(), 101);
+        assert!(m.log().is_empty());
     }
 
     #[test]

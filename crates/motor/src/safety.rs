@@ -17,7 +17,9 @@
 //!   by the next [`MotorGuard::send`].
 //!
 //! Halts (emergency stop, panic, fault) latch: every later `send` returns
-//! [`MotorError::Halted`]. A dead-man stop does not latch.
+//! [`MotorError::Halted`]. A dead-man stop does not latch, nor does a hold
+//! ([`MotorGuard::hold`]: an operator's stop, immediate like the dead-man's, that ignores
+//! commands until it is released).
 //!
 //! Safety stops are immediate (they bypass the ramp); every commanded value goes through the
 //! [`crate::shaping::Shaper`] (ramp, reversal through zero, deadband, maximum duty, duplicate skipping) on
@@ -123,6 +125,7 @@ pub struct GuardStatus {
 
 enum Msg {
     Command(DifferentialCommand),
+    Hold(bool),
     Wake,
     Shutdown,
 }
@@ -322,6 +325,19 @@ impl MotorGuard {
             .map_err(|_| MotorError::GuardGone)
     }
 
+    /// Holds the motors stopped (`true`: an immediate stop, bypassing the ramp, as the
+    /// dead-man's; later commands are ignored) or ends the hold (`false`: the next command
+    /// ramps up from zero). Unlike a halt, a hold does not latch: it is the live view's STOP
+    /// and RESUME. The guard's thread acts on it at once.
+    pub fn hold(&self, on: bool) -> Result<(), MotorError> {
+        if let Some(reason) = self.shared.halted() {
+            return Err(MotorError::Halted { reason });
+        }
+        self.tx
+            .send(Msg::Hold(on))
+            .map_err(|_| MotorError::GuardGone)
+    }
+
     /// A handle that halts this guard from anywhere.
     pub fn emergency_stop(&self) -> EmergencyStop {
         EmergencyStop {
@@ -434,10 +450,26 @@ fn run<D: MotorDriver>(driver: D, rx: &Receiver<Msg>, shared: &Shared, config: G
             }
         }
         let mut msg = rx.recv_timeout(wait);
-        // Latest wins: drain the commands already queued behind this one.
+        // Latest wins: drain the commands already queued behind this one. A hold or a
+        // release is acted on in its place in the queue: commands before a hold are
+        // superseded by it, commands after a release are taken.
         let mut fresh = None;
-        while let Ok(Msg::Command(c)) = msg {
-            fresh = Some(c);
+        loop {
+            match msg {
+                Ok(Msg::Command(c)) => fresh = Some(c),
+                Ok(Msg::Hold(on)) => {
+                    fresh = None;
+                    let now = origin.elapsed();
+                    if on {
+                        if core.hold(now) == GuardAction::Stop && !w.stopped {
+                            w.write(DifferentialCommand::STOP);
+                        }
+                    } else {
+                        core.release();
+                    }
+                }
+                _ => break,
+            }
             msg = match rx.try_recv() {
                 Ok(next) => Ok(next),
                 Err(_) => Ok(Msg::Wake),
@@ -590,6 +622,54 @@ mod tests {
         // A fresh command resumes: the dead-man does not latch.
         guard.send(cmd(0.2, 0.2)).unwrap();
         wait_for(&log, |r| r.last().is_some_and(|x| x.left == 0.2));
+    }
+
+    #[test]
+    fn a_hold_stops_at_once_through_a_ramp_holds_and_a_release_lets_commands_through() {
+        let _s = serial();
+        let mock = MockDriver::new();
+        let log = mock.log();
+        // A slow ramp (0.5 duty/s): ramping down from 0.3 would take 600 ms.
+        let config = GuardConfig {
+            shaping: crate::shaping::ShapingConfig {
+                slew: crate::shaping::SlewLimiter::new(0.5),
+                ..crate::shaping::ShapingConfig::default()
+            },
+            ..quick()
+        };
+        let guard = MotorGuard::spawn(mock, config).unwrap();
+        let moving = |r: &[MotorRecord]| r.last().is_some_and(|x| x.left >= 0.3);
+        let start = std::time::Instant::now();
+        while !moving(&log.records()) && start.elapsed() < Duration::from_secs(5) {
+            guard.send(cmd(0.3, 0.3)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(moving(&log.records()));
+        let held_at = log.now_ms();
+        guard.hold(true).unwrap();
+        let r = wait_for(&log, |r| r.last().is_some_and(MotorRecord::is_stop));
+        let stop = r.last().unwrap();
+        assert!(
+            stop.t_ms - held_at < 100.0,
+            "stopped {} ms after the hold",
+            stop.t_ms - held_at
+        );
+        // Commands are ignored while held.
+        let writes = guard.status().writes;
+        for _ in 0..10 {
+            guard.send(cmd(0.3, 0.3)).unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(guard.status().writes, writes);
+        assert!(guard.status().applied.is_stop());
+        // Released: commands drive again.
+        guard.hold(false).unwrap();
+        let start = std::time::Instant::now();
+        while guard.status().applied.is_stop() && start.elapsed() < Duration::from_secs(5) {
+            guard.send(cmd(0.3, 0.3)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(!guard.status().applied.is_stop());
     }
 
     #[test]

@@ -106,6 +106,29 @@ fn read_header(input: &mut impl Read) -> Result<Option<(u32, u32, u64)>, End> {
     Ok(Some((w, hgt, t)))
 }
 
+/// Reads the `len` pixel bytes of one frame into `buf` (cleared first; its capacity is
+/// reused). The buffer grows with the bytes that actually arrive, not with what the header
+/// claims: a header announcing 16384 x 16384 pixels followed by the end of input costs no
+/// 256 MiB buffer.
+fn read_frame(input: &mut impl Read, len: usize, buf: &mut Vec<u8>) -> Result<(), String> {
+    buf.clear();
+    let mut chunk = input.take(len as u64);
+    loop {
+        match chunk.read_to_end(buf) {
+            Ok(_) => break,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(format!("reading stdin: {e}")),
+        }
+    }
+    if buf.len() < len {
+        return Err(format!(
+            "{} of {len} bytes before the end of input",
+            buf.len()
+        ));
+    }
+    Ok(())
+}
+
 /// Runs the bridge from `input` to `out` until the input ends: `Ok` at a clean end of input,
 /// [`Error::Invalid`] (key `step`) for malformed input; the last line written is a stop either
 /// way.
@@ -128,9 +151,8 @@ pub fn bridge(setup: &Settings, input: &mut impl Read, out: &mut impl Write) -> 
             ));
         }
         let (w, h) = (w as usize, h as usize);
-        buf.resize(w * h, 0);
-        if let Err(e) = input.read_exact(&mut buf) {
-            break End::Bad(format!("truncated {w}x{h} frame at {t_us} us: {e}"));
+        if let Err(why) = read_frame(input, w * h, &mut buf) {
+            break End::Bad(format!("truncated {w}x{h} frame at {t_us} us: {why}"));
         }
         last_t = Some(t_us);
         let t = Duration::from_micros(t_us);
@@ -224,6 +246,31 @@ mod tests {
         let mut out = Vec::new();
         bridge(&setup(), &mut [].as_slice(), &mut out).unwrap();
         assert_eq!(lines(&out).len(), 1);
+    }
+
+    /// Seen fuzzing `step_stream` (its memory use): a 16-byte header announcing the largest
+    /// frame and then nothing made the bridge zero a 256 MiB buffer before finding the input
+    /// cut. The frame buffer now grows with the bytes read; the error says how many came.
+    #[test]
+    fn a_header_promising_a_huge_frame_then_nothing_is_a_truncated_frame() {
+        let mut input = [MAX_SIDE.to_le_bytes(), MAX_SIDE.to_le_bytes()].concat();
+        input.extend(0u64.to_le_bytes());
+        input.extend([7u8; 100]);
+        let mut out = Vec::new();
+        let e = bridge(&setup(), &mut input.as_slice(), &mut out).unwrap_err();
+        let Error::Invalid(msg) = e else {
+            panic!("an invalid-input error expected");
+        };
+        assert!(
+            msg[0]
+                .problem
+                .contains("truncated 16384x16384 frame at 0 us: 100 of 268435456 bytes"),
+            "{msg:?}"
+        );
+        let mut buf = Vec::new();
+        let mut short = [1u8; 10].as_slice();
+        assert!(read_frame(&mut short, 1 << 28, &mut buf).is_err());
+        assert!(buf.capacity() < 1 << 20, "{}", buf.capacity());
     }
 
     #[test]

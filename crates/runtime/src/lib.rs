@@ -17,6 +17,8 @@
 //! * [`daemon`]: the threads and the control loop of `follower run`, and how a source and a
 //!   driver are opened from the settings;
 //! * [`bridge`]: the lockstep bridge behind `follower step`;
+//! * [`live`]: what the loop publishes for the live view's web server (telemetry, camera
+//!   frames) and the operator's STOP / RESUME coming back;
 //! * [`error`]: the typed [`Error`].
 
 #![warn(missing_docs)]
@@ -26,6 +28,7 @@ pub mod clock;
 pub mod config;
 pub mod daemon;
 pub mod error;
+pub mod live;
 pub mod pipeline;
 pub mod settings;
 

@@ -242,13 +242,13 @@ impl Guidance {
 
 /// One frame's perception as the daemon's detector thread does it: the tracker's window at
 /// `t`, perception there (or on the whole frame), and the observation handed to the tracker.
-/// Returns the look and whether a window was searched.
+/// Returns the look and the window searched first, if any.
 pub fn perceive(
     perception: &mut Perception,
     guidance: &mut Guidance,
     view: &GrayView<'_>,
     t: Duration,
-) -> Result<(Look, bool), Error> {
+) -> Result<(Look, Option<Region>), Error> {
     let region = guidance
         .tracker_mut()
         .region(t, view.width(), view.height());
@@ -259,7 +259,7 @@ pub fn perceive(
         }
         None => guidance.miss(),
     }
-    Ok((look, region.is_some()))
+    Ok((look, region))
 }
 
 /// One frame in simulated time, as `step` and `sim` run it: [`perceive`], the control cycle
@@ -272,9 +272,21 @@ pub fn lockstep(
     view: &GrayView<'_>,
     t: Duration,
 ) -> Result<(Look, Cycle, DifferentialCommand), Error> {
-    let (look, _) = perceive(perception, guidance, view, t)?;
+    let (look, _, cycle, duty) = lockstep_windowed(perception, guidance, shaper, view, t)?;
+    Ok((look, cycle, duty))
+}
+
+/// [`lockstep`], with the window the detector was given (for the live view's overlay).
+pub fn lockstep_windowed(
+    perception: &mut Perception,
+    guidance: &mut Guidance,
+    shaper: &mut Shaper,
+    view: &GrayView<'_>,
+    t: Duration,
+) -> Result<(Look, Option<Region>, Cycle, DifferentialCommand), Error> {
+    let (look, region) = perceive(perception, guidance, view, t)?;
     let cycle = guidance.cycle(t);
     shaper.step(cycle.command, t);
     let duty = shaper.last_written().unwrap_or(DifferentialCommand::STOP);
-    Ok((look, cycle, duty))
+    Ok((look, region, cycle, duty))
 }

@@ -117,6 +117,8 @@ pub struct Settings {
     pub control_rate_hz: f64,
     /// The circle classifier, loaded once, if enabled.
     pub classifier: Option<Classifier>,
+    /// The live view's server (`[web]`).
+    pub web: crate::config::WebConfig,
 }
 
 /// The classifier model shipped in `config/` and built into the binary
@@ -217,6 +219,7 @@ impl Settings {
             motors: config.motors,
             capture: config.capture,
             control_rate_hz: config.control_rate_hz,
+            web: config.web.clone(),
         };
         Ok(setup)
     }

@@ -9,7 +9,7 @@
 //! error is one issue naming the file, its line and column.
 //!
 //! One private module per section: `camera` (`[camera]`, `[marker]`), `detector`, `pose`,
-//! `capture`, `follow` (`[tracking]`, `[control]`) and `motors`; their types are re-exported
+//! `capture`, `follow` (`[tracking]`, `[control]`), `motors` and `web`; their types are re-exported
 //! here. Every key is optional: a missing key takes its default (documented in
 //! `config/follower.toml`).
 
@@ -28,6 +28,7 @@ mod follow;
 mod motors;
 mod pose;
 mod reader;
+mod web;
 
 pub use camera::{
     CameraConfig, DEFAULT_FOCAL_PX, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_MARKER_SIZE_M, MAX_SIDE,
@@ -36,6 +37,9 @@ pub use capture::CaptureConfig;
 pub use detector::{ClassifierSetting, Preset};
 pub use follow::DEFAULT_RATE_HZ;
 pub use follower_core::ConfigIssue;
+pub use web::{
+    token_problem, StreamResolution, WebConfig, DEFAULT_STREAM_FPS, MAX_TOKEN_LEN, MIN_TOKEN_LEN,
+};
 
 use reader::Section;
 
@@ -64,6 +68,8 @@ pub struct Config {
     pub motors: MotorsConfig,
     /// Control cycles per second (`control.rate_hz`).
     pub control_rate_hz: f64,
+    /// The live view's server (`[web]`).
+    pub web: WebConfig,
 }
 
 impl Default for Config {
@@ -80,6 +86,7 @@ impl Default for Config {
             control: ControlConfig::default(),
             motors: MotorsConfig::default(),
             control_rate_hz: DEFAULT_RATE_HZ,
+            web: WebConfig::default(),
         }
     }
 }
@@ -114,6 +121,7 @@ impl Config {
         let tracking = root.table("tracking", follow::tracking);
         let control = root.table("control", follow::control);
         let motors = root.table("motors", motors::read);
+        let web = root.table("web", web::read);
         root.finish();
         if !issues.is_empty() {
             return Err(issues);
@@ -132,6 +140,7 @@ impl Config {
             control,
             motors: motors.unwrap_or(d.motors),
             control_rate_hz,
+            web: web.unwrap_or_default(),
         })
     }
 }
@@ -232,6 +241,14 @@ pub(crate) mod tests {
         assert_eq!(c.motors.timeout_ms as i64, int("motors", "timeout_ms"));
         assert_eq!(c.motors.wheel_base_m, float("motors", "wheel_base_m"));
         assert_eq!(c.motors, MotorsConfig::default());
+        assert_eq!(c.web.stream_fps, float("web", "stream_fps"));
+        assert_eq!(
+            c.web.stream_resolution.name(),
+            documented(text, "web", "stream_resolution")
+                .as_str()
+                .unwrap()
+        );
+        assert_eq!((c.web.listen, c.web.token.as_deref()), (None, None));
     }
 
     #[test]
@@ -287,7 +304,7 @@ pub(crate) mod tests {
             t,
             [
                 "colour: unknown section (expected one of: camera, marker, detector, pose, \
-              capture, tracking, control, motors)"
+              capture, tracking, control, motors, web)"
             ]
         );
     }

@@ -3,8 +3,18 @@
 //! command, and keeps the statistics of the run.
 //!
 //! - The command is the control law's (through [`Guidance`]), except that with no frame
-//!   for `frame_timeout` (the camera is gone) it is [`DifferentialCommand::STOP`] whatever
-//!   the control law says: a search turn without a camera cannot find anything.
+//!   for the stall timeout (the camera has stalled, vanished or delivers only bad frames)
+//!   it is [`DifferentialCommand::STOP`] whatever the control law says: a search turn, or a
+//!   coast on the tracker's predictions, without a camera cannot find anything. The stall
+//!   timeout is [`StallRule`]'s: three frame periods as measured (the median of the last
+//!   intervals between frames taken; `capture.fps` before the first frame, the lost
+//!   timeout between the first and the second), between two control periods and
+//!   `tracking.lost_timeout_s`.
+//!   A lost marker with the camera alive is the tracker's and the control law's business:
+//!   it coasts on predictions up to the lost timeout.
+//! - Faults are counted and logged once per episode: a stall when it begins (warning) and
+//!   when frames return (info), a late cycle (the loop or the clock held up) when it
+//!   happens.
 //! - Frame-to-command latency: from the time the detector took the first frame with a
 //!   detection since the last command to the time the next command reached the guard.
 //! - Statistics: frames, detections (and those the tracker did not act on: tentative or
@@ -39,6 +49,7 @@ pub struct Latencies {
     recent: Vec<f64>,
     count: u64,
     max: Option<f64>,
+    last: Option<f64>,
 }
 
 /// The summary of [`Latencies`], microseconds.
@@ -72,6 +83,19 @@ impl Latencies {
         }
         self.count += 1;
         self.max = Some(self.max.map_or(us, |m| m.max(us)));
+        self.last = Some(us);
+    }
+
+    /// The latest sample, microseconds.
+    pub fn last(&self) -> Option<f64> {
+        self.last
+    }
+
+    /// Forgets every sample (the window keeps its memory for the next ones).
+    pub fn clear(&mut self) {
+        self.recent.clear();
+        self.count = 0;
+        self.max = None;
     }
 
     /// Samples recorded over the whole run.
@@ -108,6 +132,91 @@ pub struct Counts {
     pub predicted: u64,
     /// Commands that reached the motor guard.
     pub commands: u64,
+    /// Frames whose buffer did not match their size, or of another size than the run's
+    /// first: not frames to the daemon (a source's fault, counted as a frame error).
+    pub malformed: u64,
+    /// Times the camera stalled: no frame for the stall timeout (the motors were stopped).
+    pub camera_stalls: u64,
+    /// Control cycles that came later than [`StallRule::late_cycle`] after the previous one
+    /// (the control loop held up, or its clock jumped forward).
+    pub late_cycles: u64,
+}
+
+/// When the camera counts as stalled, and when a control cycle counts as late.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StallRule {
+    /// The frame period until the camera's own is measured (`1 / capture.fps`).
+    pub nominal_period: Duration,
+    /// Frame periods without a frame that make a stall.
+    pub periods: u32,
+    /// The shortest stall timeout (two control periods: a tick's jitter is no stall).
+    pub floor: Duration,
+    /// The longest stall timeout (`tracking.lost_timeout_s`).
+    pub ceiling: Duration,
+    /// A gap between two control cycles longer than this is a late cycle (three control
+    /// periods).
+    pub late_cycle: Duration,
+}
+
+impl StallRule {
+    /// Frame periods without a frame that make a stall by default.
+    pub const PERIODS: u32 = 3;
+
+    /// The rule for a camera at `fps`, a control loop at `rate_hz` and the lost timeout
+    /// `lost_timeout`.
+    pub fn new(fps: f64, rate_hz: f64, lost_timeout: Duration) -> Self {
+        let control = Duration::from_secs_f64(1.0 / rate_hz);
+        Self {
+            nominal_period: Duration::from_secs_f64(1.0 / fps),
+            periods: Self::PERIODS,
+            floor: 2 * control,
+            ceiling: lost_timeout,
+            late_cycle: 3 * control,
+        }
+    }
+
+    /// The stall timeout for a measured frame `period`.
+    pub fn timeout(&self, period: Duration) -> Duration {
+        (period * self.periods).max(self.floor).min(self.ceiling)
+    }
+}
+
+/// How many of the latest intervals between frames the frame period is the median of.
+const PERIOD_SAMPLES: usize = 9;
+
+/// The camera's frame period, measured: the median of the last [`PERIOD_SAMPLES`]
+/// intervals between frames (a stall or a burst moves it by one sample, not more).
+#[derive(Clone, Debug)]
+struct FramePeriod {
+    intervals: [Duration; PERIOD_SAMPLES],
+    count: usize,
+}
+
+impl FramePeriod {
+    fn new() -> Self {
+        Self {
+            intervals: [Duration::ZERO; PERIOD_SAMPLES],
+            count: 0,
+        }
+    }
+
+    fn push(&mut self, interval: Duration) {
+        self.intervals[self.count % PERIOD_SAMPLES] = interval;
+        self.count += 1;
+    }
+
+    /// The median of the samples (the larger middle one of an even count); `nominal`
+    /// before the first.
+    fn get(&self, nominal: Duration) -> Duration {
+        let n = self.count.min(PERIOD_SAMPLES);
+        if n == 0 {
+            return nominal;
+        }
+        let mut sorted = self.intervals;
+        let sorted = &mut sorted[..n];
+        sorted.sort_unstable();
+        sorted[n / 2]
+    }
 }
 
 /// One cycle's decision.
@@ -147,30 +256,81 @@ impl Decision {
 /// The control loop's state; see the module docs.
 pub struct ControlLoop {
     guidance: Guidance,
-    frame_timeout: Duration,
+    rule: StallRule,
+    period: FramePeriod,
+    /// Whether a frame has come yet (the start stands for the last frame until then).
+    framed: bool,
+    stalled: bool,
+    /// The size of the run's frames (the first one's).
+    size: Option<(usize, usize)>,
+    /// Whether the last frame offered was refused.
+    rejecting: bool,
+    last_cycle: Option<Duration>,
     last_frame: Duration,
     pending_since: Option<Duration>,
     counts: Counts,
     latencies: Latencies,
+    /// The latencies since the last [`ControlLoop::take_interval`].
+    interval: Latencies,
+    interval_start: Duration,
+}
+
+/// What the control loop did between two periodic reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// How long the interval was.
+    pub length: Duration,
+    /// The latency summary of the interval; `None` without a sample.
+    pub latency: Option<LatencySummary>,
 }
 
 impl ControlLoop {
     /// A loop starting at `start` (which counts as the time of the last frame until the
-    /// first comes), with the stale-camera stop after `frame_timeout` without a frame.
-    pub fn new(guidance: Guidance, frame_timeout: Duration, start: Duration) -> Self {
+    /// first comes), with the stale-camera stop of `rule`.
+    pub fn new(guidance: Guidance, rule: StallRule, start: Duration) -> Self {
         Self {
             guidance,
-            frame_timeout,
+            rule,
+            period: FramePeriod::new(),
+            framed: false,
+            stalled: false,
+            size: None,
+            rejecting: false,
+            last_cycle: None,
             last_frame: start,
             pending_since: None,
             counts: Counts::default(),
             latencies: Latencies::new(),
+            interval: Latencies::new(),
+            interval_start: start,
         }
     }
 
-    /// The stale-camera timeout.
+    /// The stall rule.
+    pub fn stall_rule(&self) -> StallRule {
+        self.rule
+    }
+
+    /// The camera's frame period as measured so far (the nominal one before the first
+    /// interval between two frames).
+    pub fn frame_period(&self) -> Duration {
+        self.period.get(self.rule.nominal_period)
+    }
+
+    /// The stale-camera timeout now: no frame for this long stops the motors. Between the
+    /// first frame and the second the camera's period is unknown (a recording or a camera
+    /// slower than `capture.fps`), so it is the ceiling, the lost timeout.
     pub fn frame_timeout(&self) -> Duration {
-        self.frame_timeout
+        if self.framed && self.period.count == 0 {
+            return self.rule.ceiling;
+        }
+        self.rule.timeout(self.frame_period())
+    }
+
+    /// The tracker's estimate at `t` (its prediction, before a frame taken at `t` is
+    /// observed).
+    pub fn prediction(&mut self, t: Duration) -> Option<follower_control::TrackEstimate> {
+        self.guidance.tracker_mut().estimate(t)
     }
 
     /// The tracker's search window for a `width` x `height` frame taken at `t`.
@@ -181,7 +341,43 @@ impl ControlLoop {
     /// The detector took a frame at `t`: the camera is alive.
     pub fn frame_taken(&mut self, t: Duration) {
         self.counts.frames += 1;
+        if self.framed {
+            self.period.push(t.saturating_sub(self.last_frame));
+        }
+        if self.stalled {
+            self.stalled = false;
+            tracing::info!(
+                after_ms = t.saturating_sub(self.last_frame).as_secs_f64() * 1e3,
+                "camera back: frames again"
+            );
+        }
+        self.framed = true;
         self.last_frame = self.last_frame.max(t);
+    }
+
+    /// Whether a frame of `width` x `height` with `len` bytes is one to perceive: its buffer
+    /// holds exactly its pixels, and it has the size of the run's first frame (a camera that
+    /// changes its size mid-run would be perceived with the wrong intrinsics). Any other is
+    /// counted (`malformed`), logged once per stretch, and is no frame: a stretch of them is
+    /// a stall.
+    pub fn accept_frame(&mut self, width: usize, height: usize, len: usize) -> bool {
+        let whole = width.checked_mul(height) == Some(len);
+        let size = *self.size.get_or_insert((width, height));
+        let ok = whole && size == (width, height);
+        if !ok {
+            self.counts.malformed += 1;
+            if !self.rejecting {
+                tracing::warn!(
+                    width,
+                    height,
+                    bytes = len,
+                    expected = format!("{}x{}", size.0, size.1),
+                    "frame of the wrong size dropped"
+                );
+            }
+        }
+        self.rejecting = !ok;
+        ok
     }
 
     /// What perception saw in the frame taken at `t`: a detection goes to the tracker, and
@@ -216,9 +412,29 @@ impl ControlLoop {
 
     /// The cycle at `t`: guidance's command, or a stop once the camera is stale.
     pub fn cycle(&mut self, t: Duration) -> Decision {
+        if let Some(gap) = self.last_cycle.map(|c| t.saturating_sub(c)) {
+            if gap > self.rule.late_cycle {
+                self.counts.late_cycles += 1;
+                tracing::warn!(
+                    gap_ms = gap.as_secs_f64() * 1e3,
+                    "control cycle late: the loop or its clock was held up"
+                );
+            }
+        }
+        self.last_cycle = Some(t);
         let cycle = self.guidance.cycle(t);
         let since_frame = self.since_frame(t);
-        let camera_stale = since_frame > self.frame_timeout;
+        let timeout = self.frame_timeout();
+        let camera_stale = since_frame > timeout;
+        if camera_stale && !self.stalled {
+            self.stalled = true;
+            self.counts.camera_stalls += 1;
+            tracing::warn!(
+                since_frame_ms = since_frame.as_secs_f64() * 1e3,
+                timeout_ms = timeout.as_secs_f64() * 1e3,
+                "camera stalled: no frame; motors stopped until frames return"
+            );
+        }
         let command = if camera_stale {
             DifferentialCommand::STOP
         } else {
@@ -237,9 +453,23 @@ impl ControlLoop {
     pub fn sent(&mut self, t: Duration) {
         self.counts.commands += 1;
         if let Some(since) = self.pending_since.take() {
-            self.latencies
-                .record(t.saturating_sub(since).as_secs_f64() * 1e6);
+            let us = t.saturating_sub(since).as_secs_f64() * 1e6;
+            self.latencies.record(us);
+            self.interval.record(us);
         }
+    }
+
+    /// The interval since the previous call (or the start) up to `t`, and a new one from
+    /// `t`: the periodic report's latencies, so that a slow drift shows in the report of
+    /// the minute it happens rather than diluted in the run's window.
+    pub fn take_interval(&mut self, t: Duration) -> Interval {
+        let interval = Interval {
+            length: t.saturating_sub(self.interval_start),
+            latency: self.interval.summary(),
+        };
+        self.interval.clear();
+        self.interval_start = t;
+        interval
     }
 
     /// The counters so far.
@@ -260,15 +490,78 @@ mod tests {
     use crate::settings::Settings;
     use follower_control::Mode;
     use follower_scene::{MarkerPose, Scene};
+    use std::ops::Not;
     use std::sync::OnceLock;
 
     fn ms(v: u64) -> Duration {
         Duration::from_millis(v)
     }
 
+    /// A loop whose stall timeout is `frame_timeout` whatever the frame period.
     fn control(frame_timeout: Duration) -> ControlLoop {
+        let rule = StallRule {
+            nominal_period: frame_timeout,
+            periods: 1,
+            floor: frame_timeout,
+            ceiling: frame_timeout,
+            late_cycle: Duration::from_secs(3600),
+        };
+        with_rule(rule)
+    }
+
+    fn with_rule(rule: StallRule) -> ControlLoop {
         let settings = Settings::from_config(None).unwrap();
-        ControlLoop::new(Guidance::new(&settings).unwrap(), frame_timeout, ms(0))
+        ControlLoop::new(Guidance::new(&settings).unwrap(), rule, ms(0))
+    }
+
+    #[test]
+    fn the_stall_timeout_is_three_measured_frame_periods_within_its_bounds() {
+        // 30 fps camera, 30 Hz control, 0.4 s lost timeout.
+        let rule = StallRule::new(30.0, 30.0, ms(400));
+        let nominal = Duration::from_secs_f64(1.0 / 30.0);
+        assert_eq!(
+            rule.timeout(Duration::from_micros(33_333)),
+            Duration::from_micros(99_999)
+        );
+        assert_eq!(
+            rule.timeout(ms(10)),
+            2 * Duration::from_secs_f64(1.0 / 30.0),
+            "floor: two ticks"
+        );
+        assert_eq!(rule.timeout(ms(200)), ms(400), "ceiling: the lost timeout");
+        let mut c = with_rule(rule);
+        // Nominal (1 / 30 s) until an interval is measured.
+        assert_eq!(c.frame_period(), nominal);
+        assert_eq!(c.frame_timeout(), nominal * 3, "no frame yet");
+        c.frame_taken(ms(0));
+        assert_eq!(c.frame_period(), nominal, "one frame, no interval");
+        assert_eq!(
+            c.frame_timeout(),
+            ms(400),
+            "one frame: the period is unknown"
+        );
+        c.frame_taken(ms(100));
+        assert_eq!(c.frame_period(), ms(100));
+        c.frame_taken(ms(200));
+        c.frame_taken(ms(300));
+        assert_eq!((c.frame_period(), c.frame_timeout()), (ms(100), ms(300)));
+        // One long gap is one sample of nine: the median stays.
+        c.frame_taken(ms(1300));
+        assert_eq!(c.frame_period(), ms(100));
+        assert!(c.cycle(ms(1600)).camera_stale.not());
+        assert!(c.cycle(ms(1601)).camera_stale);
+        assert_eq!(c.counts().camera_stalls, 1);
+        assert!(c.cycle(ms(1640)).camera_stale);
+        assert_eq!(c.counts().camera_stalls, 1, "one stall, counted once");
+        c.frame_taken(ms(1650));
+        assert!(!c.cycle(ms(1660)).camera_stale);
+        assert_eq!(
+            c.counts().late_cycles,
+            0,
+            "no gap over three ticks (100 ms) yet"
+        );
+        c.cycle(ms(1761));
+        assert_eq!(c.counts().late_cycles, 1, "1660 -> 1761");
     }
 
     /// What perception sees of the 96 mm marker 2 m ahead (beyond the 1 m follow distance).
@@ -316,7 +609,13 @@ mod tests {
         assert!(!c.cycle(ms(400)).camera_stale);
         assert!(c.cycle(ms(401)).camera_stale);
         assert!(!c.perceived(ms(401), None));
-        assert_eq!(c.counts(), Counts::default());
+        assert_eq!(
+            c.counts(),
+            Counts {
+                camera_stalls: 1,
+                ..Counts::default()
+            }
+        );
     }
 
     #[test]

@@ -27,8 +27,10 @@
 //! Time comes from the [`Clock`] seam everywhere the daemon reasons about it (a frame's
 //! age, the stale-camera stop, the latency, the watchdog): [`SystemClock`] in production.
 //! The motors stop on every way out: the end of the recording, the stop flag (SIGINT /
-//! SIGTERM, within one control period), a lost target (the control law), a stale command
-//! (the guard's dead-man), a panic (the guard's hook) and a driver error. Each cycle's
+//! SIGTERM / SIGHUP, within one control period), a lost target (the control law), a camera
+//! stall (no frame for three frame periods: [`control::StallRule`]), a stale command (the
+//! guard's dead-man), a panic (the guard's hook) and a driver error. SIGUSR1 prints a
+//! [`Report`] line and the run goes on (docs/faults.md). Each cycle's
 //! observation, state and command are traced at debug level (`-v`); a summary with the
 //! frame-to-command latency goes to stderr at the end.
 
@@ -50,10 +52,11 @@ use follower_motor::{GuardConfig, MotorDriver, MotorGuard};
 use serde::Serialize;
 
 use crate::clock::{Clock, SystemClock};
+use crate::live::{Faults, FrameRate, Live, Overlay, Shot, Telemetry};
 use crate::pipeline::{Guidance, Look, Perception};
 use crate::settings::Settings;
 use crate::Error;
-use control::{ControlLoop, Counts, Latencies};
+use control::{ControlLoop, Counts, Latencies, StallRule};
 use notify::Notifier;
 
 /// The camera a live run opens unless told otherwise.
@@ -108,6 +111,14 @@ pub struct Summary {
     pub dropped_frames: u64,
     /// Commands sent to the motor guard.
     pub commands: u64,
+    /// Frames that came unreadable (truncated, of the wrong size, undecodable), whether the
+    /// source skipped them itself (a reconnecting camera) or returned them (then they are in
+    /// `dropped_frames` too), and frames of another size than the run's first.
+    pub frame_errors: u64,
+    /// Times the camera stalled (no frame for three frame periods) and the motors stopped.
+    pub camera_stalls: u64,
+    /// Control cycles that came more than three control periods after the previous one.
+    pub late_cycles: u64,
     /// Frame taken by the detector to the first motor command after it, microseconds:
     /// median of the most recent [`control::LATENCY_WINDOW`] samples.
     pub latency_median_us: Option<f64>,
@@ -126,7 +137,7 @@ impl Summary {
     fn new(
         counts: Counts,
         latencies: &Latencies,
-        dropped_frames: u64,
+        (dropped_frames, frame_errors): (u64, u64),
         ended_by: &'static str,
     ) -> Self {
         let l = latencies.summary();
@@ -138,11 +149,58 @@ impl Summary {
             predicted_frames: counts.predicted,
             dropped_frames,
             commands: counts.commands,
+            frame_errors: frame_errors + counts.malformed,
+            camera_stalls: counts.camera_stalls,
+            late_cycles: counts.late_cycles,
             latency_median_us: l.map(|l| l.median_us.round()),
             latency_p99_us: l.map(|l| l.p99_us.round()),
             latency_p999_us: l.map(|l| l.p999_us.round()),
             latency_max_us: l.map(|l| l.max_us.round()),
             ended_by,
+        }
+    }
+}
+
+/// The periodic report of a running daemon, one JSON line on stderr for each SIGUSR1
+/// (`follower run`; [`Daemon::with_reports`]): the run's [`Summary`] so far (`ended_by`
+/// empty) and the latency of the interval since the previous report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Report {
+    /// Always `"report"`: tells this line from the final summary.
+    pub kind: &'static str,
+    /// The daemon's time of the report (since its clock's origin), seconds.
+    pub t_s: f64,
+    /// The run so far.
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// Seconds since the previous report (or the start).
+    pub interval_s: f64,
+    /// Latency samples in the interval.
+    pub interval_latency_count: u64,
+    /// The interval's median latency, microseconds.
+    pub interval_latency_median_us: Option<f64>,
+    /// The interval's 99th percentile latency (nearest rank), microseconds.
+    pub interval_latency_p99_us: Option<f64>,
+    /// The interval's largest latency, microseconds.
+    pub interval_latency_max_us: Option<f64>,
+}
+
+impl Report {
+    /// The report at `t` of `control` (whose interval it ends) with `dropped_frames`.
+    fn take(t: Duration, control: &mut ControlLoop, dropped: (u64, u64)) -> Self {
+        let summary = Summary::new(control.counts(), control.latencies(), dropped, "");
+        let interval = control.take_interval(t);
+        let l = interval.latency;
+        Self {
+            kind: "report",
+            t_s: follower_core::stats::round(t.as_secs_f64(), 3).unwrap_or(0.0),
+            summary,
+            interval_s: follower_core::stats::round(interval.length.as_secs_f64(), 3)
+                .unwrap_or(0.0),
+            interval_latency_count: l.map_or(0, |l| l.count),
+            interval_latency_median_us: l.map(|l| l.median_us.round()),
+            interval_latency_p99_us: l.map(|l| l.p99_us.round()),
+            interval_latency_max_us: l.map(|l| l.max_us.round()),
         }
     }
 }
@@ -180,7 +238,12 @@ pub struct Daemon {
     guidance: Guidance,
     guard: GuardConfig,
     period: Duration,
-    frame_timeout: Duration,
+    stall: StallRule,
+    /// Set (by SIGUSR1 in `follower run`) to have the control loop print a [`Report`].
+    reports: Option<Arc<AtomicBool>>,
+    follow_distance_m: f64,
+    min_distance_m: f64,
+    live: Option<Arc<Live>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -201,10 +264,33 @@ impl Daemon {
             guidance,
             guard,
             period: Duration::from_secs_f64(1.0 / settings.control_rate_hz),
-            // No frame for this long (the camera is gone) stops the motors whatever the
-            // control law says: a search turn without a camera cannot find anything.
-            frame_timeout: Duration::from_secs_f64(settings.tracking.lost_timeout_s),
+            // No frame for three frame periods (the camera has stalled or is gone) stops the
+            // motors whatever the control law says: a search turn or a coast on predictions
+            // without a camera cannot find anything.
+            stall: StallRule::new(
+                settings.capture.fps,
+                settings.control_rate_hz,
+                Duration::from_secs_f64(settings.tracking.lost_timeout_s),
+            ),
+            reports: None,
+            follow_distance_m: settings.control.follow_distance_m,
+            min_distance_m: settings.control.min_distance_m,
+            live: None,
         })
+    }
+
+    /// Prints a [`Report`] line on stderr at the first control cycle after `flag` is set,
+    /// and clears it ([`Daemon::run`] only).
+    pub fn with_reports(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.reports = Some(flag);
+        self
+    }
+
+    /// The daemon publishing into `live` for the live view (telemetry every cycle, camera
+    /// frames while someone watches), and holding the motors while `live` asks for a STOP.
+    pub fn with_live(mut self, live: Arc<Live>) -> Self {
+        self.live = Some(live);
+        self
     }
 
     /// The control period (`1 / control.rate_hz`).
@@ -212,9 +298,10 @@ impl Daemon {
         self.period
     }
 
-    /// The stale-camera timeout (`tracking.lost_timeout_s`).
-    pub fn frame_timeout(&self) -> Duration {
-        self.frame_timeout
+    /// When the camera counts as stalled (three frame periods, measured; at most
+    /// `tracking.lost_timeout_s`).
+    pub fn stall_rule(&self) -> StallRule {
+        self.stall
     }
 
     /// The motor guard's settings (dead-man timeout, tick, shaping).
@@ -239,26 +326,31 @@ impl Daemon {
         let capture = CaptureThread::spawn(source);
         let slot = Arc::clone(capture.slot());
         let shared = Arc::new(Shared {
-            control: Mutex::new(ControlLoop::new(
-                self.guidance,
-                self.frame_timeout,
-                clock.now(),
-            )),
+            control: Mutex::new(ControlLoop::new(self.guidance, self.stall, clock.now())),
             observed: tokio::sync::Notify::new(),
         });
         let (ready_tx, ready_rx) = mpsc::channel();
+        let live = self.live.clone();
         let detector = {
-            let (slot, shared, clock, stop) = (
+            let (slot, shared, clock, stop, live) = (
                 Arc::clone(&slot),
                 Arc::clone(&shared),
                 Arc::clone(&clock),
                 Arc::clone(&stop),
+                live.clone(),
             );
             let perception = self.perception;
             thread::Builder::new()
                 .name("detector".into())
                 .spawn(move || {
-                    detector_thread(&slot, perception, &shared, &*clock, &stop, &ready_tx)
+                    let link = Link {
+                        shared: &shared,
+                        clock: &*clock,
+                        stop: &stop,
+                        ready: &ready_tx,
+                        live: live.as_deref(),
+                    };
+                    detector_thread(&slot, perception, &link)
                 })
                 .map_err(|source| Error::Io {
                     what: "starting the detector thread",
@@ -275,14 +367,28 @@ impl Daemon {
                 source,
             })?;
         let mut ended_by = "";
+        let reports = self.reports;
+        let start = clock.now();
+        let mut view = LiveState {
+            distances: (self.follow_distance_m, self.min_distance_m),
+            ..LiveState::default()
+        };
         let result: Result<(), Error> = rt.block_on(async {
             let mut ticks = tokio::time::interval(self.period);
             ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
             loop {
-                // Every period, and at once when an observation comes in.
+                // Every period, at once when an observation comes in, and at once on the
+                // live view's STOP or RESUME.
+                let operator = async {
+                    match &live {
+                        Some(live) => live.changed().await,
+                        None => std::future::pending().await,
+                    }
+                };
                 tokio::select! {
                     _ = ticks.tick() => {}
                     _ = shared.observed.notified() => {}
+                    _ = operator => {}
                 }
                 if stop.load(Ordering::Relaxed) {
                     estop.trigger();
@@ -291,6 +397,23 @@ impl Daemon {
                 }
                 if !notifier.is_ready() && ready_rx.try_recv().is_ok() {
                     notifier.ready();
+                }
+                // The operator's STOP holds the motors through the guard's thread (at once,
+                // bypassing the ramp) until RESUME; the loop keeps tracking meanwhile.
+                if let Some(live) = &live {
+                    let wanted = live.stop_requested();
+                    if wanted != view.held {
+                        if let Err(e) = guard.hold(wanted) {
+                            ended_by = "motor error";
+                            return Err(Error::Motor(e));
+                        }
+                        view.held = wanted;
+                        tracing::info!(
+                            stopped = wanted,
+                            "live view: {}",
+                            if wanted { "STOP" } else { "RESUME" }
+                        );
+                    }
                 }
                 let t = clock.now();
                 // One lock for the cycle: the guard's send is a channel send and never waits.
@@ -301,7 +424,30 @@ impl Daemon {
                     return Err(Error::Motor(e));
                 }
                 control.sent(clock.now());
+                if reports
+                    .as_ref()
+                    .is_some_and(|f| f.swap(false, Ordering::Relaxed))
+                {
+                    let dropped = (slot.dropped(), slot.frame_errors());
+                    let report = Report::take(t, &mut control, dropped);
+                    if let Ok(text) = serde_json::to_string(&report) {
+                        eprintln!("{text}");
+                    }
+                }
+                let snapshot = live.as_ref().map(|live| {
+                    view.telemetry(
+                        live,
+                        &control,
+                        &decision,
+                        guard.status().applied,
+                        t.saturating_sub(start),
+                        slot.dropped(),
+                    )
+                });
                 drop(control);
+                if let (Some(live), Some(snapshot)) = (&live, snapshot) {
+                    live.publish(snapshot);
+                }
                 decision.trace(t);
                 notifier.cycle(t, decision.since_frame);
                 if detector.is_finished() {
@@ -322,7 +468,11 @@ impl Daemon {
             Ok(r) => r,
             Err(_) => Err(Error::Panicked("detector")),
         };
-        let dropped = slot.dropped();
+        // The detector failed (or panicked) even if the recording had ended meanwhile.
+        if detector_result.is_err() {
+            ended_by = "detector";
+        }
+        let dropped = (slot.dropped(), slot.frame_errors());
         let capture_result = capture.stop();
         if ended_by == "end of recording" && capture_failed(&capture_result) {
             ended_by = "camera error";
@@ -387,59 +537,162 @@ fn look_at(
     Ok(Some(look))
 }
 
-/// The detector thread: newest frame, perception in the tracker's window, observation.
+/// What the detector thread shares with the rest of the daemon.
+struct Link<'a> {
+    shared: &'a Shared,
+    clock: &'a dyn Clock,
+    stop: &'a AtomicBool,
+    ready: &'a mpsc::Sender<()>,
+    live: Option<&'a Live>,
+}
+
+/// The detector thread: newest frame, perception in the tracker's window, observation; for
+/// the live view, the frame's overlay, and the frame itself while someone watches.
 fn detector_thread(
     slot: &LatestFrame,
     mut perception: Perception,
-    shared: &Shared,
-    clock: &dyn Clock,
-    stop: &AtomicBool,
-    ready: &mpsc::Sender<()>,
+    link: &Link<'_>,
 ) -> Result<(), Error> {
     let mut frame = Frame::default();
     let mut first = true;
-    while !stop.load(Ordering::Relaxed) {
+    while !link.stop.load(Ordering::Relaxed) {
         match slot.wait_take(&mut frame, Duration::from_millis(100)) {
             Take::Frame => {}
             Take::Timeout => continue,
             Take::Closed => break,
         }
-        let t = clock.now();
-        let region = {
-            let mut control = lock(&shared.control);
+        let t = link.clock.now();
+        if !lock(&link.shared.control).accept_frame(frame.width, frame.height, frame.data.len()) {
+            continue;
+        }
+        let (region, prediction) = {
+            let mut control = lock(&link.shared.control);
             control.frame_taken(t);
-            control.region(t, frame.width, frame.height)
+            let prediction = link.live.and_then(|_| control.prediction(t));
+            (control.region(t, frame.width, frame.height), prediction)
         };
         if first {
             first = false;
-            let _ = ready.send(());
+            let _ = link.ready.send(());
         }
         let Some(look) = look_at(&mut perception, &frame, region, t)? else {
             continue;
         };
-        if lock(&shared.control).perceived(t, look.seen.as_ref()) {
-            shared.observed.notify_one();
+        if lock(&link.shared.control).perceived(t, look.seen.as_ref()) {
+            link.shared.observed.notify_one();
+        }
+        if let Some(live) = link.live {
+            let overlay = Overlay::new(
+                frame.seq,
+                (frame.width, frame.height),
+                &look,
+                region,
+                prediction,
+            );
+            if live.wants_frame(t) {
+                live.publish_frame(Shot {
+                    data: frame.data.clone(),
+                    overlay: overlay.clone(),
+                });
+            }
+            live.set_overlay(overlay);
         }
     }
     Ok(())
 }
 
-/// Runs `follower run`: the settings of `--config`, SIGINT/SIGTERM on the stop flag, the
-/// source and driver of [`open`], [`Daemon::run`] on the system clock, and the summary line
-/// on stderr.
-pub fn run(args: &RunOptions) -> Result<(), Error> {
+/// What the control loop keeps for the live view between cycles.
+#[derive(Default)]
+struct LiveState {
+    /// The guard holds the motors for the operator's STOP.
+    held: bool,
+    /// The camera was stale at the last cycle.
+    stale: bool,
+    /// Times the camera went stale.
+    stale_count: u64,
+    rate: FrameRate,
+    /// The control law's follow and minimum distances.
+    distances: (f64, f64),
+}
+
+impl LiveState {
+    /// The snapshot of the cycle `decision` at `t_s` since the start.
+    fn telemetry(
+        &mut self,
+        live: &Live,
+        control: &ControlLoop,
+        decision: &control::Decision,
+        applied: follower_motor::DifferentialCommand,
+        t: Duration,
+        dropped_frames: u64,
+    ) -> Telemetry {
+        let (follow_distance_m, min_distance_m) = self.distances;
+        if decision.camera_stale && !self.stale {
+            self.stale_count += 1;
+        }
+        self.stale = decision.camera_stale;
+        let counts = control.counts();
+        let overlay = live.overlay();
+        let track = decision.cycle.track;
+        Telemetry {
+            t_s: t.as_secs_f64(),
+            found: track.is_some(),
+            distance_m: track.map(|e| e.distance_m),
+            bearing_deg: track.map(|e| e.bearing_deg),
+            detected: overlay.center_px.is_some(),
+            tracked: decision.cycle.state.name(),
+            mode: decision.cycle.control.mode.name(),
+            left: applied.left(),
+            right: applied.right(),
+            stopped: self.held,
+            fps: self.rate.update(t, counts.frames),
+            latency_us: control.latencies().last(),
+            follow_distance_m,
+            min_distance_m,
+            faults: Faults {
+                dropped_frames,
+                rejected_detections: counts.rejected,
+                stale_camera: self.stale_count,
+            },
+            viewers: live.viewers(),
+            overlay,
+        }
+    }
+}
+
+/// The first half of `follower run`: the settings of `--config` and the [`Daemon`] built
+/// from them, everything that can be refused refused before a motor is touched. The caller
+/// may attach a live view ([`Daemon::with_live`]) before [`execute`].
+pub fn prepare(args: &RunOptions) -> Result<(Settings, Daemon), Error> {
     let setup = Settings::from_config(args.config.as_deref())?;
-    // Everything that can be refused is checked before a motor is touched.
     let daemon = Daemon::new(&setup)?;
+    Ok((setup, daemon))
+}
+
+/// The second half of `follower run`: SIGINT/SIGTERM/SIGHUP on the stop flag, SIGUSR1 on the
+/// report flag ([`Report`]), the source and driver of [`open`], [`Daemon::run`] on the system
+/// clock, and the summary line on stderr.
+pub fn execute(args: &RunOptions, setup: &Settings, daemon: Daemon) -> Result<(), Error> {
     let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|source| Error::Io {
+    let reports = Arc::new(AtomicBool::new(false));
+    // SIGHUP stops like SIGTERM (there is nothing to reload in place: a new configuration
+    // is a restart, which systemd's `reload` of the unit does not pretend otherwise); left
+    // at its default, SIGHUP would kill the process without the final stop.
+    let signals = [
+        (signal_hook::consts::SIGINT, &stop),
+        (signal_hook::consts::SIGTERM, &stop),
+        (signal_hook::consts::SIGHUP, &stop),
+        (signal_hook::consts::SIGUSR1, &reports),
+    ];
+    for (signal, flag) in signals {
+        signal_hook::flag::register(signal, Arc::clone(flag)).map_err(|source| Error::Io {
             what: "installing the signal handlers",
             source,
         })?;
     }
-    let source = open::source(args, &setup, &stop)?;
-    let driver = open::driver(args, &setup)?;
+    let daemon = daemon.with_reports(reports);
+    let source = open::source(args, setup, &stop)?;
+    let driver = open::driver(args, setup)?;
     let finished = daemon.run(Seams {
         source,
         driver,
@@ -456,4 +709,10 @@ pub fn run(args: &RunOptions) -> Result<(), Error> {
         finished.capture?;
     }
     Ok(())
+}
+
+/// Runs `follower run` without a live view: [`prepare`], then [`execute`].
+pub fn run(args: &RunOptions) -> Result<(), Error> {
+    let (setup, daemon) = prepare(args)?;
+    execute(args, &setup, daemon)
 }

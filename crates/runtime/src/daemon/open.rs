@@ -116,7 +116,9 @@ fn log_camera_event(event: &ReconnectEvent<'_>) {
 /// is `mock`), else the board of `[motors]` through its `backend` (gpiocdev or rppal).
 pub fn driver(args: &RunOptions, setup: &Settings) -> Result<Box<dyn MotorDriver + Send>, Error> {
     if args.dry_run || setup.motors.driver == DriverKind::Mock {
-        let mock = MockDriver::new();
+        // Nothing reads the records back: only the log's lines, so a looping dry run keeps
+        // constant memory.
+        let mock = MockDriver::new().sink_only();
         let mock = match &args.motor_log {
             Some(path) => mock.write_to_file(path).map_err(|e| {
                 Error::invalid(format!("--motor-log {}", path.display()), e.to_string())

@@ -15,8 +15,11 @@
 //! - **detector**: takes the newest frame that has arrived (older ones waiting are dropped,
 //!   as the latest-frame slot drops them), at once or when it is done with the previous one;
 //!   it is busy for the [`Stepper::with_perception_time`] of the frame (none by default).
-//!   When it is done the frame counts, and a detection is observed and followed by a
-//!   control cycle at once (the production loop's wake-up on an observation).
+//!   A panic in perception (or in that function: a test's injected fault) ends the run
+//!   with [`Error::Panicked`], as the detector thread's panic ends [`Daemon::run`].
+//!   The frame counts (the camera is alive) when it is taken; when the detector is done, a
+//!   detection is observed and followed by a control cycle at once (the production loop's
+//!   wake-up on an observation).
 //! - **control**: a cycle every control period from `start`; each sends its command to the
 //!   guard. After the capture has ended and the detector has taken the last frame, the
 //!   next cycle is the last (`end of recording`, or `camera error`). The stop flag is
@@ -61,6 +64,7 @@ pub struct Stepper {
     /// How the capture ended, once it has.
     capture: Option<Result<(), CaptureError>>,
     dropped: u64,
+    frame_errors: u64,
     perception: Perception,
     perception_time: PerceptionTime,
     busy: Option<Busy>,
@@ -100,10 +104,11 @@ impl Stepper {
             next: None,
             capture: None,
             dropped: 0,
+            frame_errors: 0,
             perception: daemon.perception,
             perception_time: Box::new(|_| Duration::ZERO),
             busy: None,
-            control: ControlLoop::new(daemon.guidance, daemon.frame_timeout, start),
+            control: ControlLoop::new(daemon.guidance, daemon.stall, start),
             control_paused: false,
             guard: GuardCore::new(daemon.guard, start),
             driver,
@@ -163,7 +168,10 @@ impl Stepper {
         Summary::new(
             self.control.counts(),
             self.control.latencies(),
-            self.dropped,
+            (
+                self.dropped,
+                self.frame_errors + self.source.dropped_frames(),
+            ),
             self.ended_by.unwrap_or(""),
         )
     }
@@ -178,7 +186,10 @@ impl Stepper {
                     self.next = Some((at, frame));
                 }
                 Err(e) if e.is_end_of_stream() => self.capture = Some(Ok(())),
-                Err(e) if e.is_frame_error() => self.dropped += 1,
+                Err(e) if e.is_frame_error() => {
+                    self.dropped += 1;
+                    self.frame_errors += 1;
+                }
                 Err(e) => self.capture = Some(Err(e)),
             }
         }
@@ -262,17 +273,31 @@ impl Stepper {
                 self.read_ahead();
             }
         }
+        if !self
+            .control
+            .accept_frame(frame.width, frame.height, frame.data.len())
+        {
+            return;
+        }
+        // As on the detector thread: the frame counts (the camera is alive) when taken.
+        self.control.frame_taken(now);
         let region = self.control.region(now, frame.width, frame.height);
-        let cost = (self.perception_time)(&frame);
-        match look_at(&mut self.perception, &frame, region, now) {
-            Ok(look) => {
+        // A panic in perception ends the run as the detector thread's panic does.
+        let (perception, perception_time) = (&mut self.perception, &mut self.perception_time);
+        let looked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let cost = perception_time(&frame);
+            look_at(perception, &frame, region, now).map(|look| (cost, look))
+        }));
+        match looked {
+            Ok(Ok((cost, look))) => {
                 self.busy = Some(Busy {
                     ready: now + cost,
                     taken: now,
                     seen: look.and_then(|l| l.seen),
                 })
             }
-            Err(e) => self.end("detector", Some(e)),
+            Ok(Err(e)) => self.end("detector", Some(e)),
+            Err(_) => self.end("detector", Some(Error::Panicked("detector"))),
         }
     }
 
@@ -281,8 +306,13 @@ impl Stepper {
         let Some(busy) = self.busy.take() else {
             return;
         };
-        self.control.frame_taken(busy.taken);
-        if self.control.perceived(busy.taken, busy.seen.as_ref()) && !self.control_paused {
+        let observed = self.control.perceived(busy.taken, busy.seen.as_ref());
+        // The detector thread goes straight on to the newest frame, while the control task
+        // wakes up for the observation: the next frame is taken before that cycle.
+        if self.next.as_ref().is_some_and(|(at, _)| *at <= now) {
+            self.take_frame(now);
+        }
+        if observed && !self.control_paused && self.is_running() {
             self.cycle(now);
         }
     }

@@ -5,8 +5,8 @@ use follower_capture::CaptureError;
 use crate::support::*;
 
 /// Bad frames are dropped and counted; they are no frames to the daemon, so a stretch of
-/// them is a frame timeout: the motors stop 0.4 s after the last good frame and drive again
-/// with the next.
+/// them is a stall: the motors stop three frame periods (0.3 s at these 10 fps frames)
+/// after the last good frame and drive again with the next.
 #[test]
 fn bad_frames_are_counted_and_time_out_like_no_frames() {
     let s = settings();
@@ -18,11 +18,11 @@ fn bad_frames_are_counted_and_time_out_like_no_frames() {
     let script = script.frames((2000..=2500).step_by(100), &ahead);
     let mut rig = Rig::new(&s, script);
     assert!(!rig.run_until(5000));
-    // The last good frame at 1 s: stale at the first tick after 1.4 s.
+    // The last good frame at 1 s: stale at the first tick after 1.3 s.
     let r = rig.records(1000.5, 2000.0);
     let stop = r.iter().position(|x| x.is_stop()).expect("a stop");
     assert!(r[..stop].iter().all(driving), "{r:?}");
-    assert_eq!(r[stop].t_ms, 1440.0, "{r:?}");
+    assert_eq!(r[stop].t_ms, 1320.0, "{r:?}");
     assert_eq!(
         r.len(),
         stop + 1,
@@ -35,6 +35,8 @@ fn bad_frames_are_counted_and_time_out_like_no_frames() {
     );
     let finished = rig.daemon.finish();
     assert_eq!(finished.summary.dropped_frames, 30);
+    assert_eq!(finished.summary.frame_errors, 30);
+    assert_eq!(finished.summary.camera_stalls, 1);
     assert_eq!(finished.summary.frames, 17);
     assert!(finished.result.is_ok() && finished.capture.is_ok());
 }

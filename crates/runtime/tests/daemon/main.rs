@@ -6,6 +6,7 @@
 
 mod camera_errors;
 mod dead_man;
+mod faults;
 mod lost_search;
 mod phantom;
 mod stale_camera;

@@ -115,10 +115,20 @@ pub struct Rig {
 
 impl Rig {
     /// Wires it up.
-    pub fn new(settings: &Settings, source: Script) -> Self {
+    pub fn new(settings: &Settings, source: impl FrameSource + Send + 'static) -> Self {
         let clock = FakeClock::new();
         let mock = MockDriver::with_clock(clock.clone());
-        let log = mock.log();
+        Self::with_driver(settings, source, clock, mock)
+    }
+
+    /// Wires it up with `driver` in front of the recording mock `mock`, on `clock`.
+    pub fn with_driver(
+        settings: &Settings,
+        source: impl FrameSource + Send + 'static,
+        clock: FakeClock,
+        mock: impl follower_motor::MotorDriver + Send + 'static + Logged,
+    ) -> Self {
+        let log = mock.mock_log();
         let stop = Arc::new(AtomicBool::new(false));
         let daemon = Daemon::new(settings)
             .expect("valid settings")
@@ -136,6 +146,22 @@ impl Rig {
         }
     }
 
+    /// The same rig with the detector busy `f(frame)` per frame (simulated time).
+    pub fn with_perception_time(self, f: impl FnMut(&Frame) -> Duration + Send + 'static) -> Self {
+        let Rig {
+            clock,
+            log,
+            daemon,
+            stop,
+        } = self;
+        Rig {
+            clock,
+            log,
+            daemon: daemon.with_perception_time(f),
+            stop,
+        }
+    }
+
     /// Runs the daemon in simulated time up to `end_ms`; true while it still runs.
     pub fn run_until(&mut self, end_ms: u64) -> bool {
         self.daemon.run_until(&self.clock, ms(end_ms))
@@ -148,6 +174,18 @@ impl Rig {
             .into_iter()
             .filter(|r| r.t_ms >= from_ms && r.t_ms < to_ms)
             .collect()
+    }
+}
+
+/// A driver whose writes end up in a [`MockLog`].
+pub trait Logged {
+    /// The log.
+    fn mock_log(&self) -> MockLog;
+}
+
+impl Logged for MockDriver {
+    fn mock_log(&self) -> MockLog {
+        self.log()
     }
 }
 
