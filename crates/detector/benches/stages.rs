@@ -68,7 +68,7 @@ fn stages(c: &mut Criterion) {
             }
         })
     });
-    let filter = CandidateFilter::new(&cfg);
+    let mut filter = CandidateFilter::new(&cfg);
     let blobs: Vec<_> = opened
         .iter()
         .map(|o| {

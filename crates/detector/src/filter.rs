@@ -71,12 +71,22 @@ pub const RING_SCALE: f64 = 1.35;
 /// Number of samples on the surround ring.
 const RING: usize = 16;
 
+/// Most blobs that go on to the grey-level tests in one frame (they pass the size and shape
+/// tests first): the filters' time budget. Past it (a dot lattice: thousands of round blobs)
+/// only the largest are tested, in their frame order. eval-dev's frames have at most a few
+/// hundred, at most 729 (docs/detector.md, "Worst case").
+pub const MAX_GREY_TESTS: usize = 1024;
+
 /// The candidate filter; holds precomputed bounds.
 #[derive(Clone, Debug)]
 pub struct CandidateFilter {
     cfg: DetectorConfig,
     /// Unit circle directions for the ring.
     dirs: [[f64; 2]; RING],
+    /// The blobs of the frame that passed the size and shape tests, with their ellipse.
+    shaped: Vec<(u32, (f64, f64, f64))>,
+    /// How many blobs passed them in the last frame (before [`MAX_GREY_TESTS`]).
+    shaped_count: usize,
 }
 
 impl CandidateFilter {
@@ -87,7 +97,12 @@ impl CandidateFilter {
             let a = 2.0 * PI * i as f64 / RING as f64;
             *d = [a.cos(), a.sin()];
         }
-        Self { cfg: *cfg, dirs }
+        Self {
+            cfg: *cfg,
+            dirs,
+            shaped: Vec::new(),
+            shaped_count: 0,
+        }
     }
 
     /// The largest circle diameter considered in a frame of this size.
@@ -101,8 +116,9 @@ impl CandidateFilter {
 
     /// Appends to `out` the candidates among `blobs` (found in `img`). `global_threshold` is
     /// the Otsu threshold in `Otsu` mode (the black-circle test compares with it), else unused.
+    #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn select(
-        &self,
+        &mut self,
         img: &GrayView<'_>,
         blobs: &[Blob],
         global_threshold: Option<u8>,
@@ -114,7 +130,8 @@ impl CandidateFilter {
         // Opening erodes small discs a little: allow half the nominal minimum area.
         let min_area = (0.5 * PI / 4.0 * dmin * dmin).max(4.0);
         let max_area = PI / 4.0 * dmax * dmax;
-        for b in blobs {
+        self.shaped.clear();
+        for (i, b) in blobs.iter().enumerate() {
             let area = b.area as f64;
             if area < min_area || area > max_area {
                 continue;
@@ -125,10 +142,29 @@ impl CandidateFilter {
             let Some(shape) = self.shape_ok(b) else {
                 continue;
             };
+            self.shaped.push((i as u32, shape));
+        }
+        self.shaped_count = self.shaped.len();
+        if self.shaped.len() > MAX_GREY_TESTS {
+            // Keep the largest, then test them in frame order as below the cap.
+            self.shaped.select_nth_unstable_by(MAX_GREY_TESTS, |x, y| {
+                blobs[y.0 as usize].area.cmp(&blobs[x.0 as usize].area)
+            });
+            self.shaped.truncate(MAX_GREY_TESTS);
+            self.shaped.sort_unstable_by_key(|x| x.0);
+        }
+        for &(i, shape) in &self.shaped {
+            let b = &blobs[i as usize];
             if let Some(c) = self.grey_tests(img, b, shape, global_threshold) {
                 out.push(c);
             }
         }
+    }
+
+    /// Blobs of the last frame that passed the size and shape tests (before the cap of
+    /// [`MAX_GREY_TESTS`]).
+    pub fn shaped_count(&self) -> usize {
+        self.shaped_count
     }
 
     /// The shape test; returns the moment ellipse (semi-axes a >= b, angle) if it passes.

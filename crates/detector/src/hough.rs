@@ -214,6 +214,7 @@ impl HoughFinder {
 
     /// Appends to `out` the circle candidates of `img` (refined, de-duplicated), found with
     /// the size bounds and grey-level tests of `filter` and `cfg`.
+    #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn find(
         &mut self,
         img: &GrayView<'_>,

@@ -136,6 +136,7 @@ impl Labeler {
     }
 
     /// Labels `img`'s set pixels into 8-connected components.
+    #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn label(&mut self, img: &BitImage) {
         self.runs.clear();
         self.parent.clear();

@@ -64,6 +64,13 @@ use threshold::BitImage;
 /// (the moment sums are exact 64-bit integers up to this size).
 pub const MAX_SIDE: usize = 16384;
 
+/// Most candidates recognition considers in one frame: past it (a dot lattice, a perforated
+/// panel: thousands of dark round blobs) only the largest are kept, since recognition's work
+/// grows with the square of their number. eval-dev's frames have at most 176
+/// (docs/detector.md, "Worst case"); with [`recognize::MAX_HYPOTHESES`] this bounds a
+/// frame's time.
+pub const MAX_CANDIDATES: usize = 256;
+
 /// Counts from the last frame, for diagnostics and benchmarks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameStats {
@@ -73,8 +80,14 @@ pub struct FrameStats {
     pub runs: usize,
     /// Connected components found.
     pub blobs: usize,
-    /// Blobs that passed every candidate filter (Hough backend: the candidates it found).
+    /// Blobs that passed the size and shape tests (before the cap of
+    /// [`filter::MAX_GREY_TESTS`]; zero with the Hough backend).
+    pub shaped: usize,
+    /// Blobs that passed every candidate filter (Hough backend: the candidates it found),
+    /// before the cap of [`MAX_CANDIDATES`].
     pub candidates: usize,
+    /// Pair hypotheses recognition verified.
+    pub hypotheses: usize,
     /// Candidates the classifier judged (recognition asks it about the ones it would use).
     pub judged: usize,
     /// Of them, judged non-circles (and not used).
@@ -146,6 +159,7 @@ impl Detector {
 
     /// Finds the marker in `frame`, or `None`. Never panics, whatever the size or content;
     /// frames smaller than 8 x 8 or with a side over [`MAX_SIDE`] give `None`.
+    #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn detect(&mut self, frame: &GrayView<'_>) -> Option<Detection> {
         self.stats = FrameStats::default();
         self.candidates.clear();
@@ -164,12 +178,20 @@ impl Detector {
             }
         }
         self.stats.candidates = self.candidates.len();
+        if self.candidates.len() > MAX_CANDIDATES {
+            // The time budget: recognition's work grows with the square of the candidates.
+            // Keep the largest (recognition tries them first, largest first, anyway).
+            self.candidates
+                .select_nth_unstable_by(MAX_CANDIDATES, |a, b| b.area.total_cmp(&a.area));
+            self.candidates.truncate(MAX_CANDIDATES);
+        }
         let found = self.recognizer.recognize(
             frame,
             &self.candidates,
             &self.config,
             self.classifier.as_ref(),
         );
+        self.stats.hypotheses = self.recognizer.hypotheses();
         let verdicts = self.recognizer.verdicts();
         self.stats.judged = verdicts.iter().filter(|v| v.is_some()).count();
         self.stats.rejected = verdicts.iter().filter(|v| **v == Some(false)).count();
@@ -202,5 +224,37 @@ impl Detector {
         };
         self.filter
             .select(frame, self.labeler.blobs(), global, &mut self.candidates);
+        self.stats.shaped = self.filter.shaped_count();
+    }
+}
+
+#[cfg(test)]
+mod budget_tests {
+    use super::*;
+
+    /// A lattice of 2,120 round dark dots (radius 3 px, every 12 px) on white: far more
+    /// candidates than the budget allows.
+    #[test]
+    fn a_dot_lattice_is_cut_to_the_budget() {
+        let (w, h) = (640, 480);
+        let px: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as i64, (i / w) as i64);
+                let (dx, dy) = ((x % 12) - 6, (y % 12) - 6);
+                if dx * dx + dy * dy <= 9 {
+                    20
+                } else {
+                    210
+                }
+            })
+            .collect();
+        let frame = GrayView::new(&px, w, h).unwrap();
+        let mut d = Detector::new(DetectorConfig::default()).unwrap();
+        let _ = d.detect(&frame);
+        let s = d.stats();
+        assert!(s.shaped > filter::MAX_GREY_TESTS, "{s:?}");
+        assert!(s.candidates > MAX_CANDIDATES, "{s:?}");
+        assert_eq!(d.candidates().len(), MAX_CANDIDATES);
+        assert!(s.hypotheses <= recognize::MAX_HYPOTHESES, "{s:?}");
     }
 }

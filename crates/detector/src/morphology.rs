@@ -2,9 +2,10 @@
 //!
 //! Opening (erosion then dilation with a 3x3 square) removes dark specks and one-pixel
 //! bridges, which splits circles that motion blur has joined, while leaving solid blobs
-//! almost unchanged. Both steps are separable: a horizontal pass with word shifts (carrying
-//! bits across word boundaries), then a vertical pass combining three rows, 64 pixels per
-//! instruction. Pixels outside the image count as clear (not dark).
+//! almost unchanged. Both steps are separable: a horizontal step with word shifts (carrying
+//! bits across word boundaries), then a vertical step combining three rows, 64 pixels per
+//! instruction, all four fused into one pass down the rows ([`open3x3_with`]). Pixels outside
+//! the image count as clear (not dark).
 //!
 //! ```
 //! use follower_detector::morphology::open3x3;
@@ -22,31 +23,22 @@
 
 use crate::threshold::BitImage;
 
-/// `row` shifted so that bit x holds pixel x-1 (`dir = 1`) or x+1 (`dir = -1`), zero-filled.
-#[inline]
-fn shifted(row: &[u64], k: usize, dir: i32) -> u64 {
-    let w = row[k];
-    if dir > 0 {
-        let carry = if k > 0 { row[k - 1] >> 63 } else { 0 };
-        (w << 1) | carry
-    } else {
-        let carry = if k + 1 < row.len() {
-            row[k + 1] << 63
-        } else {
-            0
-        };
-        (w >> 1) | carry
+/// Horizontal 3-wide erosion (`AND`) or dilation of one row into `out`, masked to the width
+/// by `last_mask` (bits past the width stay clear). Pixels outside the row count as clear.
+#[inline(always)]
+fn horizontal<const AND: bool>(row: &[u64], out: &mut [u64], last_mask: u64) {
+    let n = row.len().min(out.len());
+    let mut prev = 0u64;
+    for k in 0..n {
+        let w = row[k];
+        let next = if k + 1 < n { row[k + 1] } else { 0 };
+        // Bit x of `l` holds pixel x-1, bit x of `r` pixel x+1.
+        let l = (w << 1) | (prev >> 63);
+        let r = (w >> 1) | (next << 63);
+        out[k] = if AND { l & w & r } else { l | w | r };
+        prev = w;
     }
-}
-
-/// Horizontal 3-wide erosion (`and = true`) or dilation of one row, masked to `width`.
-#[inline]
-fn horizontal(row: &[u64], out: &mut [u64], and: bool, last_mask: u64) {
-    for k in 0..row.len() {
-        let (l, c, r) = (shifted(row, k, 1), row[k], shifted(row, k, -1));
-        out[k] = if and { l & c & r } else { l | c | r };
-    }
-    if let Some(last) = out.last_mut() {
+    if let Some(last) = out[..n].last_mut() {
         *last &= last_mask;
     }
 }
@@ -59,38 +51,79 @@ fn last_word_mask(width: usize) -> u64 {
     }
 }
 
-/// Applies a separable 3x3 erosion (`and = true`) or dilation from `src` into `dst`, using
-/// `tmp` for the horizontal pass.
-fn square3(src: &BitImage, tmp: &mut BitImage, dst: &mut BitImage, and: bool) {
-    let (w, h) = (src.width(), src.height());
-    tmp.reset(w, h);
-    dst.reset(w, h);
-    let mask = last_word_mask(w);
-    for y in 0..h {
-        horizontal(src.row(y), tmp.row_mut(y), and, mask);
-    }
-    let words = src.words_per_row();
-    for y in 0..h {
-        for k in 0..words {
-            let c = tmp.row(y)[k];
-            let up = if y > 0 { tmp.row(y - 1)[k] } else { 0 };
-            let down = if y + 1 < h { tmp.row(y + 1)[k] } else { 0 };
-            dst.row_mut(y)[k] = if and { up & c & down } else { up | c | down };
-        }
-    }
-}
-
-/// Reusable buffers for [`open3x3_with`].
+/// Reusable buffers for [`open3x3_with`]: two rings of three rows (the horizontal erosion of
+/// the source rows, the horizontal dilation of the eroded rows) and one eroded row.
 #[derive(Clone, Debug, Default)]
 pub struct OpenBuffers {
-    tmp: BitImage,
-    eroded: BitImage,
+    eroded_h: Vec<u64>,
+    dilated_h: Vec<u64>,
+    eroded: Vec<u64>,
 }
 
 /// 3x3 opening of `src` into `dst`, reusing `buf`'s allocations (the per-frame form).
+///
+/// One pass down the rows: each source row is eroded horizontally into a ring of three rows,
+/// the vertical erosion of row `y` combines three of them, its horizontal dilation goes into a
+/// second ring, and output row `y - 1` is the vertical dilation of three of those. Every word
+/// is touched a handful of times and no intermediate image is written (the separable
+/// erode-then-dilate of four whole-image passes took 760 thousand instructions a 640x480
+/// frame; docs/detector.md, "Instruction counts").
+#[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
 pub fn open3x3_with(src: &BitImage, dst: &mut BitImage, buf: &mut OpenBuffers) {
-    square3(src, &mut buf.tmp, &mut buf.eroded, true);
-    square3(&buf.eroded, &mut buf.tmp, dst, false);
+    let (w, h) = (src.width(), src.height());
+    dst.reshape(w, h);
+    let words = src.words_per_row();
+    if words == 0 || h == 0 {
+        return;
+    }
+    let mask = last_word_mask(w);
+    for v in [&mut buf.eroded_h, &mut buf.dilated_h] {
+        v.clear();
+        v.resize(3 * words, 0);
+    }
+    buf.eroded.clear();
+    buf.eroded.resize(words, 0);
+    let ring = |y: usize| (y % 3) * words..(y % 3 + 1) * words;
+
+    horizontal::<true>(src.row(0), &mut buf.eroded_h[ring(0)], mask);
+    for y in 0..h {
+        if y + 1 < h {
+            horizontal::<true>(src.row(y + 1), &mut buf.eroded_h[ring(y + 1)], mask);
+        }
+        // Vertical erosion: rows outside the image are clear, so the first and last rows
+        // erode to nothing.
+        if y == 0 || y + 1 == h {
+            buf.eroded.fill(0);
+        } else {
+            let (a, b, c) = (ring(y - 1), ring(y), ring(y + 1));
+            let he = &buf.eroded_h;
+            for (k, e) in buf.eroded.iter_mut().enumerate() {
+                *e = he[a.start + k] & he[b.start + k] & he[c.start + k];
+            }
+        }
+        horizontal::<false>(&buf.eroded, &mut buf.dilated_h[ring(y)], mask);
+        // Vertical dilation of row y - 1 (rows y - 2 and y are its neighbours).
+        if y >= 1 {
+            dilate_rows(&buf.dilated_h, words, y - 1, h, dst.row_mut(y - 1));
+        }
+    }
+    dilate_rows(&buf.dilated_h, words, h - 1, h, dst.row_mut(h - 1));
+}
+
+/// Output row `y`: the OR of the horizontally dilated rows `y - 1`, `y` and `y + 1` held in
+/// the ring `hd` (rows outside the image clear).
+#[inline(always)]
+fn dilate_rows(hd: &[u64], words: usize, y: usize, h: usize, out: &mut [u64]) {
+    let at = |r: usize| &hd[(r % 3) * words..(r % 3 + 1) * words];
+    let c = at(y);
+    out[..words].copy_from_slice(c);
+    for r in [y.wrapping_sub(1), y + 1] {
+        if r < h {
+            for (o, &v) in out.iter_mut().zip(at(r)) {
+                *o |= v;
+            }
+        }
+    }
 }
 
 /// 3x3 opening of `src` into `dst` (allocates scratch buffers; see [`open3x3_with`]).
@@ -146,6 +179,14 @@ mod tests {
             let mut out = BitImage::default();
             open3x3(&img, &mut out);
             let r = reference_open(&img);
+            for y in 0..h { prop_assert_eq!(out.row(y), r.row(y)); }
+            // Reused buffers holding another frame's bits give the same result.
+            let mut dirty = BitImage::default();
+            dirty.reset(w + 70, h + 3);
+            for y in 0..h + 3 { for x in 0..w + 70 { dirty.set(x, y); } }
+            let mut buf = OpenBuffers::default();
+            open3x3_with(&dirty, &mut out, &mut buf);
+            open3x3_with(&img, &mut out, &mut buf);
             for y in 0..h { prop_assert_eq!(out.row(y), r.row(y)); }
         }
     }

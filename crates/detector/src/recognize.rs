@@ -29,8 +29,8 @@ use crate::classifier::Classifier;
 use crate::detection::{CircleObservation, Detection, Fit};
 use crate::filter::{refine, Candidate, WINDOW_SCALE};
 use crate::geometry::{
-    apply_h, congruence, fit_affine, fit_homography4, inv2, is_positive, jacobian_h, mul2, norm,
-    projected_circle_center, sub, sym2_pow, Affine, M2, P2,
+    apply_h, congruence, fit_affine, fit_homography4, inv2, invert3, is_positive, jacobian_h, mul2,
+    norm, projected_circle_center, sub, sym2_pow, Affine, M2, P2,
 };
 use crate::marker::{clear_of_circles, for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
@@ -51,6 +51,11 @@ const PAPER_CLEARANCE: f64 = 0.45;
 const MIN_TWO_CIRCLE_DIAMETER_PX: f64 = 8.0;
 /// Relative tolerance on the whitened pair distance.
 const PAIR_DISTANCE_TOL: f64 = 0.22;
+/// Most pair hypotheses verified in one frame: the time budget of recognition. Pairs are
+/// tried largest circle first, so the likeliest marker is verified first; a frame that
+/// matches more pairs (a dot lattice, a perforated panel) keeps the best found within the
+/// budget. eval-dev's frames verify at most 208 (docs/detector.md, "Worst case").
+pub const MAX_HYPOTHESES: usize = 256;
 
 /// Recognises the marker among candidates; holds scratch buffers between frames.
 #[derive(Clone, Debug, Default)]
@@ -66,6 +71,8 @@ pub struct Recognizer {
     refined: Vec<Option<Option<Candidate>>>,
     /// Per candidate: the classifier's verdict, once judged this frame.
     verdicts: Verdicts,
+    /// Hypotheses verified in the last frame.
+    hypotheses: usize,
 }
 
 /// Per-frame verdicts of the classifier on the candidates.
@@ -148,6 +155,7 @@ impl Recognizer {
         judge: Option<&Classifier>,
     ) -> Option<Detection> {
         let n = cands.len();
+        self.hypotheses = 0;
         self.verdicts.v.clear();
         self.verdicts.v.resize(n, None);
         if n < 2 {
@@ -208,6 +216,10 @@ impl Recognizer {
                     if !self.verdicts.usable(judge, img, cands, j) {
                         break;
                     }
+                    if self.hypotheses >= MAX_HYPOTHESES {
+                        break 'large;
+                    }
+                    self.hypotheses += 1;
                     let Some((score, det)) = self.evaluate(
                         img,
                         cands,
@@ -228,6 +240,11 @@ impl Recognizer {
             }
         }
         best.map(|(_, d)| d)
+    }
+
+    /// Hypotheses (matching pairs) verified in the last frame.
+    pub fn hypotheses(&self) -> usize {
+        self.hypotheses
     }
 
     /// The classifier's verdict on each candidate of the last frame: `None` where it was not
@@ -322,6 +339,7 @@ impl Recognizer {
         }
         let paper_frac = paper_evidence(img, &hom, &h, &edge, &self.paper_grid)?;
         not_part_of_a_lattice(img, &hom, &h)?;
+        not_in_a_crowd(cands, &hom, &h)?;
         if count == 4 {
             hom = correct_perspective(&mut h, hom)?;
         }
@@ -629,6 +647,59 @@ fn not_part_of_a_lattice(img: &GrayView<'_>, hom: &[[f64; 3]; 3], h: &Hypothesis
         return None;
     }
     Some(())
+}
+
+/// How far beyond the marker's paper, marker units, [`not_in_a_crowd`] looks for dots: a
+/// lattice's next dots lie 2 units outside the paper (4 from the circles), a jittered
+/// pattern's up to a unit either side of that.
+const CROWD_REACH: f64 = 3.0;
+
+/// Diameters, marker units, of a candidate that counts as a dot like the marker's circles:
+/// from two thirds of the smallest (1.5) to four thirds of the largest (3).
+const CROWD_DIAMETER: (f64, f64) = (1.0, 4.0);
+
+/// More dots than this round the marker and its circles are taken for one cell of a pattern.
+/// A square lattice in view puts 12 in the band, a hexagonal one about 10. Real clutter puts
+/// fewer: the most seen round a true marker in the development frames is 6 (letters of a
+/// printed box the marker lies on), so the limit stays at 6, not lower; at 4 it would take
+/// away 60 % of the lattice phantoms, and those markers with them.
+const MAX_CROWD: usize = 6;
+
+/// Refuses circles that sit in a crowd of dots like them: the candidates (other than the
+/// circles taken) whose centres map into the band [`CROWD_REACH`] units wide round the
+/// marker's paper and whose size there is a circle's ([`CROWD_DIAMETER`]). It is the lattice
+/// test ([`not_part_of_a_lattice`]) for patterns that are not regular, polka dots whose
+/// places and sizes are jittered: it asks where the dots are, not whether they are where a
+/// lattice would put them. Candidates the map sends beyond the horizon (the other side of
+/// the plane's vanishing line) are not on the marker's plane and do not count.
+fn not_in_a_crowd(cands: &[Candidate], hom: &[[f64; 3]; 3], h: &Hypothesis) -> Option<()> {
+    let inv = invert3(hom)?;
+    let w = |p: P2| inv[2][0] * p[0] + inv[2][1] * p[1] + inv[2][2];
+    let side = w(apply_h(hom, [4.0, 4.0])).signum();
+    let (lo, hi) = (-CROWD_REACH, 8.0 + CROWD_REACH);
+    let mut crowd = 0;
+    for (k, c) in cands.iter().enumerate() {
+        if h.taken.contains(&Some(k as u32)) || w(c.center).signum() != side {
+            continue;
+        }
+        let u = apply_h(&inv, c.center);
+        let near = (lo..=hi).contains(&u[0]) && (lo..=hi).contains(&u[1]);
+        let on_paper = (0.0..=8.0).contains(&u[0]) && (0.0..=8.0).contains(&u[1]);
+        if !near || on_paper {
+            continue;
+        }
+        let j = jacobian_h(hom, u);
+        let det_j = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if !is_positive(det_j) {
+            continue;
+        }
+        let d = c.diameter() / det_j.sqrt();
+        if !(CROWD_DIAMETER.0..=CROWD_DIAMETER.1).contains(&d) {
+            continue;
+        }
+        crowd += 1;
+    }
+    (crowd <= MAX_CROWD).then_some(())
 }
 
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective
@@ -1099,6 +1170,41 @@ mod tests {
             assert!(det.detect(&img.view()).is_none(), "{name} detected");
             // Refused by recognition: every disc was a candidate.
             assert_eq!(det.candidates().len(), 4, "{name}");
+        }
+    }
+
+    /// The crowd test: dots like the circles in the band round the paper, away from the
+    /// places a lattice would continue, are allowed up to six (a marker on a printed box
+    /// has letters round it) and refuse the circles from seven on.
+    #[test]
+    fn a_crowd_of_dots_round_the_paper_refuses_the_circles() {
+        // 8 px per unit, the marker's corner (its unit (0, 0)) at pixel (120, 80); its paper
+        // reaches a unit beyond the square, the dots (2 units across) begin a unit beyond it.
+        let (scale, origin) = (8.0, [120.0, 80.0]);
+        let at = |u: [f64; 2]| [origin[0] + scale * u[0], origin[1] + scale * u[1]];
+        let band = [
+            [-2.0, 4.0],
+            [10.0, 4.0],
+            [4.0, -2.0],
+            [4.0, 10.0],
+            [-2.0, -2.0],
+            [10.0, 10.0],
+            [10.0, -2.0],
+            [-2.0, 10.0],
+        ];
+        for (n, expect_found) in [(0, true), (6, true), (7, false), (8, false)] {
+            let dots: Vec<_> = band[..n].iter().map(|&u| (at(u), 2.0 * scale)).collect();
+            let img = Sheet::new(360, 260, 90)
+                .paper([0.0, 0.0, 360.0, 260.0], 220, &dots, 20)
+                .placed(marker(), scale, origin)
+                .image();
+            let mut det = Detector::new(DetectorConfig::default()).expect("defaults validate");
+            let found = det.detect(&img.view());
+            assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
+            if let Some(d) = found {
+                let c = at([4.0, 4.0]);
+                assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
+            }
         }
     }
 

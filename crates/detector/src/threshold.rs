@@ -41,6 +41,16 @@ impl BitImage {
         self.data.resize(self.words * height, 0);
     }
 
+    /// Resizes to `width` x `height` without clearing: the pixels are unspecified (whatever
+    /// the reused allocation held), for a caller that writes every word of every row (past the
+    /// width too: those bits must end up zero).
+    pub fn reshape(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        self.words = width.div_ceil(64);
+        self.data.resize(self.words * height, 0);
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> usize {
         self.width
@@ -271,13 +281,13 @@ pub struct Thresholder {
 
 /// `out` = the extreme (`op`: min or max) of `src` over each tile's 3x3 neighbourhood, for a
 /// `tx` x `ty` grid, in two separable passes through `tmp`.
-fn extreme3x3(
+fn extreme3x3<F: Fn(u8, u8) -> u8 + Copy>(
     src: &[u8],
     out: &mut Vec<u8>,
     tmp: &mut Vec<u8>,
     tx: usize,
     ty: usize,
-    op: fn(u8, u8) -> u8,
+    op: F,
 ) {
     tmp.clear();
     tmp.extend_from_slice(src);
@@ -302,7 +312,7 @@ fn extreme3x3(
 
 /// `out[i] = op(row[i - 1], row[i], row[i + 1])` (neighbours past the ends ignored); `out`
 /// must start as a copy of `row`.
-fn neighbour3(row: &[u8], out: &mut [u8], op: fn(u8, u8) -> u8) {
+fn neighbour3<F: Fn(u8, u8) -> u8>(row: &[u8], out: &mut [u8], op: F) {
     let n = row.len();
     if n < 2 {
         return;
@@ -318,6 +328,7 @@ fn neighbour3(row: &[u8], out: &mut [u8], op: fn(u8, u8) -> u8) {
 impl Thresholder {
     /// Binarises `img` into `out` (set = dark) and returns the global threshold (Otsu) or the
     /// mean of the measured tile thresholds (adaptive).
+    #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn binarize(&mut self, img: &GrayView<'_>, cfg: &DetectorConfig, out: &mut BitImage) -> u8 {
         let (w, h) = (img.width(), img.height());
         out.reset(w, h);
@@ -372,15 +383,8 @@ impl Thresholder {
                 }
             }
             let row = tyi * tx..(tyi + 1) * tx;
-            for (t, c) in self.tmin[row.clone()]
-                .iter_mut()
-                .zip(self.colmin.chunks(ts))
-            {
-                *t = c.iter().copied().fold(255, u8::min);
-            }
-            for (t, c) in self.tmax[row].iter_mut().zip(self.colmax.chunks(ts)) {
-                *t = c.iter().copied().fold(0, u8::max);
-            }
+            tile_extremes(&self.colmin, &mut self.tmin[row.clone()], ts, u8::min, 255);
+            tile_extremes(&self.colmax, &mut self.tmax[row], ts, u8::max, 0);
         }
 
         // 2. Threshold from the 3x3-tile neighbourhood where it has contrast; the 5x5-tile
@@ -449,18 +453,59 @@ impl Thresholder {
         // 4. Compare every pixel with its tile's threshold.
         self.thr_row.resize(w, 0);
         for tyi in 0..ty {
-            for txi in 0..tx {
-                let x0 = txi * ts;
-                let x1 = (x0 + ts).min(w);
-                let t = self.thr[tyi * tx + txi];
-                self.thr_row[x0..x1].fill(t);
-            }
+            expand_tiles(&self.thr[tyi * tx..(tyi + 1) * tx], &mut self.thr_row, ts);
             let y0 = tyi * ts;
             for y in y0..(y0 + ts).min(h) {
                 pack_less_than(img.row(y), &self.thr_row, out.row_mut(y));
             }
         }
         sum.checked_div(n).unwrap_or(0) as u8
+    }
+}
+
+/// `out[t]` = the extreme (`op`, starting from `init`) of the `ts` columns of tile `t` in
+/// `cols` (the last tile may be narrower). The default 8 px tiles take a fixed-width loop the
+/// compiler unrolls; a dynamic-width fold per tile cost about 35 instructions a tile.
+#[inline(always)]
+fn tile_extremes(cols: &[u8], out: &mut [u8], ts: usize, op: fn(u8, u8) -> u8, init: u8) {
+    if ts == 8 {
+        let full = cols.chunks_exact(8);
+        let rest = full.remainder();
+        let n = full.len();
+        for (t, c) in out.iter_mut().zip(full) {
+            let m01 = op(c[0], c[1]);
+            let m23 = op(c[2], c[3]);
+            let m45 = op(c[4], c[5]);
+            let m67 = op(c[6], c[7]);
+            *t = op(op(m01, m23), op(m45, m67));
+        }
+        if let Some(t) = out.get_mut(n) {
+            *t = rest.iter().copied().fold(init, op);
+        }
+    } else {
+        for (t, c) in out.iter_mut().zip(cols.chunks(ts)) {
+            *t = c.iter().copied().fold(init, op);
+        }
+    }
+}
+
+/// Expands one row of tile thresholds to one threshold per pixel (`row`'s length is the
+/// width; the last tile may be narrower).
+#[inline(always)]
+fn expand_tiles(tiles: &[u8], row: &mut [u8], ts: usize) {
+    if ts == 8 {
+        let mut chunks = row.chunks_exact_mut(8);
+        for (c, &t) in (&mut chunks).zip(tiles) {
+            c.copy_from_slice(&[t; 8]);
+        }
+        let n = row.len() / 8;
+        if let (Some(&t), rest) = (tiles.get(n), &mut row[n * 8..]) {
+            rest.fill(t);
+        }
+    } else {
+        for (c, &t) in row.chunks_mut(ts).zip(tiles) {
+            c.fill(t);
+        }
     }
 }
 
@@ -520,6 +565,24 @@ mod tests {
             pack_less_than(&row, &thr, &mut a);
             pack_less_than_scalar(&row, &thr, &mut b);
             prop_assert_eq!(a, b);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, rng_seed: proptest::test_runner::RngSeed::Fixed(5), ..ProptestConfig::default() })]
+        #[test]
+        fn fixed_width_tile_loops_match_the_general_ones(cols in proptest::collection::vec(any::<u8>(), 1..300)) {
+            let tiles = cols.len().div_ceil(8);
+            for (op, init) in [(u8::min as fn(u8, u8) -> u8, 255u8), (u8::max, 0)] {
+                let mut fast = vec![0u8; tiles];
+                tile_extremes(&cols, &mut fast, 8, op, init);
+                let slow: Vec<u8> = cols.chunks(8).map(|c| c.iter().copied().fold(init, op)).collect();
+                prop_assert_eq!(fast, slow);
+            }
+            let mut row = vec![0u8; cols.len()];
+            expand_tiles(&cols[..tiles], &mut row, 8);
+            let want: Vec<u8> = (0..cols.len()).map(|x| cols[x / 8]).collect();
+            prop_assert_eq!(row, want);
         }
     }
 

@@ -114,7 +114,8 @@ fn tracked_pass(
     let mut counts = PassCounts::default();
     for (view, t) in views.iter().zip(times) {
         let start = Instant::now();
-        let (look, windowed_search) = perceive(perception, &mut guidance, view, *t)?;
+        let (look, window) = perceive(perception, &mut guidance, view, *t)?;
+        let windowed_search = window.is_some();
         if let Some(samples) = samples.as_deref_mut() {
             samples.push(start.elapsed().as_secs_f64() * 1e6);
         }

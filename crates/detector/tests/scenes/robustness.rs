@@ -322,11 +322,10 @@ proptest! {
 /// Square, hex and diamond lattices of equal dots (speaker grilles, perforated sheets)
 /// filling the frame, facing the camera and turned: any four neighbours form one cell with
 /// paper between them, and small dots can be measured into the marker's ratios, so only
-/// the pattern's continuation beyond the four tells them from the marker.
+/// the pattern's continuation beyond the four tells them from the marker (the lattice test,
+/// and the crowd test for the dots round the paper; 7 of the 54 passed with the lattice test
+/// alone).
 #[test]
-#[ignore = "detector finding: 7 of these 54 lattices still give a phantom (the hex lattice \
-            turned 45 degrees at every pitch, a square one at the frame's edge); the \
-            lattice-continuation test took it from 11"]
 fn dot_lattices_filling_the_frame_give_nothing() {
     use follower_scene::pattern::{Lattice, Pattern};
     use follower_scene::{Background, Camera, Effects, Scene};

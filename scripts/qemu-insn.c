@@ -1,0 +1,61 @@
+/*
+ * A QEMU TCG plugin that counts the guest instructions executed by a user-mode process and
+ * prints the total to stderr at exit ("insns: N"): the Pi projection's counter
+ * (scripts/pi-instructions.sh, docs/detector.md "Pi projection"). Debian's qemu-user has
+ * plugin support but ships no plugins; this is the counting part of QEMU's own
+ * tests/plugin/insn.c, declared against the plugin ABI directly so that it builds without
+ * QEMU's headers (QEMU 7.2's plugin API version 1; newer QEMUs accept version 1 plugins up to
+ * their minimum version, QEMU_PLUGIN_MIN_VERSION).
+ *
+ *   gcc -shared -fPIC -O2 -o qemu-insn.so scripts/qemu-insn.c
+ *   qemu-arm -plugin ./qemu-insn.so ./program
+ *
+ * The count is an inline add per translated block (the block's instruction count, added each
+ * time the block runs), not atomic: exact for single-threaded guests such as `follower bench`.
+ */
+#include <inttypes.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+typedef uint64_t qemu_plugin_id_t;
+struct qemu_plugin_tb;
+typedef struct qemu_info_t qemu_info_t;
+enum qemu_plugin_op { QEMU_PLUGIN_INLINE_ADD_U64 };
+typedef void (*qemu_plugin_vcpu_tb_trans_cb_t)(qemu_plugin_id_t id, struct qemu_plugin_tb *tb);
+typedef void (*qemu_plugin_udata_cb_t)(qemu_plugin_id_t id, void *userdata);
+
+extern void qemu_plugin_register_vcpu_tb_trans_cb(qemu_plugin_id_t id, qemu_plugin_vcpu_tb_trans_cb_t cb);
+extern void qemu_plugin_register_vcpu_tb_exec_inline(struct qemu_plugin_tb *tb, enum qemu_plugin_op op,
+                                                     void *ptr, uint64_t imm);
+extern size_t qemu_plugin_tb_n_insns(const struct qemu_plugin_tb *tb);
+extern void qemu_plugin_register_atexit_cb(qemu_plugin_id_t id, qemu_plugin_udata_cb_t cb, void *userdata);
+
+__attribute__((visibility("default"))) int qemu_plugin_version = 1;
+
+static uint64_t insns;
+
+static void tb_trans(qemu_plugin_id_t id, struct qemu_plugin_tb *tb)
+{
+    (void)id;
+    qemu_plugin_register_vcpu_tb_exec_inline(tb, QEMU_PLUGIN_INLINE_ADD_U64, &insns,
+                                             qemu_plugin_tb_n_insns(tb));
+}
+
+static void at_exit(qemu_plugin_id_t id, void *p)
+{
+    (void)id;
+    (void)p;
+    fprintf(stderr, "insns: %" PRIu64 "\n", insns);
+}
+
+__attribute__((visibility("default"))) int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info,
+                                                               int argc, char **argv)
+{
+    (void)info;
+    (void)argc;
+    (void)argv;
+    qemu_plugin_register_vcpu_tb_trans_cb(id, tb_trans);
+    qemu_plugin_register_atexit_cb(id, at_exit, NULL);
+    return 0;
+}
