@@ -19,7 +19,8 @@
 //!   with how many were right.
 //!
 //! `--plots DIR` writes the curves and the reliability diagram as SVG; `--misses` lists the
-//! missed positives; `--save DIR` writes the PNG of every listed frame.
+//! missed positives; `--save DIR` writes the PNG of every listed frame (`--save-all`: of
+//! every frame).
 
 mod plot;
 mod scenes;
@@ -103,6 +104,10 @@ pub struct GeneralizeArgs {
     /// Write the PNG of every listed frame (false alarms; misses with --misses) into DIR.
     #[arg(long, value_name = "DIR")]
     pub save: Option<PathBuf>,
+    /// With --save: write every frame scored, not only the listed ones (a set of hard frames
+    /// for `follower bench` and scripts/instructions.sh).
+    #[arg(long, requires = "save")]
+    pub save_all: bool,
     /// Worker threads [default: the available cores, at most 4].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub jobs: Option<u32>,
@@ -520,10 +525,11 @@ pub fn run(args: &GeneralizeArgs) -> Result<(), CliError> {
     let save_error: Mutex<Option<String>> = Mutex::new(None);
     let keep = |o: &Outcome, img: &GrayImage| {
         let Some(dir) = &args.save else { return };
-        let listed = match o.job {
-            Job::Negative { .. } => o.found.is_some(),
-            _ => args.misses && !o.correct,
-        };
+        let listed = args.save_all
+            || match o.job {
+                Job::Negative { .. } => o.found.is_some(),
+                _ => args.misses && !o.correct,
+            };
         if !listed {
             return;
         }

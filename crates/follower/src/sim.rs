@@ -28,7 +28,8 @@ use serde::Serialize;
 use crate::cli::SimArgs;
 use crate::error::CliError;
 use crate::output::round;
-use follower_runtime::pipeline::{lockstep, Guidance, Perception};
+use follower_runtime::live::{Faults, Live, Overlay, Shot, Telemetry};
+use follower_runtime::pipeline::{lockstep_windowed, Guidance, Perception};
 use follower_runtime::Settings;
 
 /// The default simulated camera size (the project's 640 x 480).
@@ -141,6 +142,77 @@ fn sample(truth: &Truth, dt_s: f64, tracked: bool, detected: bool) -> Sample {
 
 /// Simulates `scenario` with `setup`'s camera, detector, tracker, controller and motors.
 pub fn simulate(setup: &Settings, scenario: Scenario) -> Result<Run, CliError> {
+    simulate_live(setup, scenario, None)
+}
+
+/// The live view's part of one simulated frame: the snapshot and (while watched) the frame
+/// published into `live`, with the operator's STOP applied to `duty` (a stop, and the shaper
+/// ramping from zero again after RESUME).
+struct LiveFrame<'a> {
+    image: &'a follower_scene::GrayImage,
+    frame: u64,
+    t: Duration,
+    look: &'a follower_runtime::pipeline::Look,
+    region: Option<follower_control::Region>,
+    prediction: Option<follower_control::TrackEstimate>,
+    cycle: &'a follower_runtime::pipeline::Cycle,
+}
+
+fn publish_live(
+    live: &Live,
+    f: &LiveFrame<'_>,
+    setup: &Settings,
+    shaper: &mut follower_motor::shaping::Shaper,
+    duty: &mut follower_motor::DifferentialCommand,
+    rate: &mut follower_runtime::live::FrameRate,
+) {
+    if live.stop_requested() {
+        shaper.force_stop(f.t);
+        *duty = follower_motor::DifferentialCommand::STOP;
+    }
+    let overlay = Overlay::new(
+        f.frame,
+        (f.image.width, f.image.height),
+        f.look,
+        f.region,
+        f.prediction,
+    );
+    if live.wants_frame(f.t) {
+        live.publish_frame(Shot {
+            data: f.image.data.clone(),
+            overlay: overlay.clone(),
+        });
+    }
+    let track = f.cycle.track;
+    live.publish(Telemetry {
+        t_s: f.t.as_secs_f64(),
+        found: track.is_some(),
+        distance_m: track.map(|e| e.distance_m),
+        bearing_deg: track.map(|e| e.bearing_deg),
+        detected: f.look.seen.is_some(),
+        tracked: f.cycle.state.name(),
+        mode: f.cycle.control.mode.name(),
+        left: duty.left(),
+        right: duty.right(),
+        stopped: live.stop_requested(),
+        fps: rate.update(f.t, f.frame + 1),
+        // Simulated time: perception and the command share the frame's instant.
+        latency_us: Some(f.look.latency_us),
+        follow_distance_m: setup.control.follow_distance_m,
+        min_distance_m: setup.control.min_distance_m,
+        faults: Faults::default(),
+        viewers: live.viewers(),
+        overlay,
+    });
+}
+
+/// [`simulate`], publishing each frame into `live` (when given) at real time: the live
+/// view of `follower sim --web`.
+pub fn simulate_live(
+    setup: &Settings,
+    scenario: Scenario,
+    live: Option<&Live>,
+) -> Result<Run, CliError> {
     let params = scenario.robot_params(setup.motors.wheel_base_m, setup.motors.max_wheel_speed_m_s);
     let settle_s = scenario.settle_s();
     let name = scenario.name.clone();
@@ -156,6 +228,9 @@ pub fn simulate(setup: &Settings, scenario: Scenario) -> Result<Run, CliError> {
     );
     let (mut render_ms, mut look_ms) = (Vec::new(), Vec::new());
     let (mut trace, mut robot_path, mut marker_path) = (Vec::new(), Vec::new(), Vec::new());
+    let wall = Instant::now();
+    let mut rate = follower_runtime::live::FrameRate::default();
+    let mut frame = 0u64;
     while !world.done() {
         let started = Instant::now();
         let (image, truth) = world.render();
@@ -163,8 +238,27 @@ pub fn simulate(setup: &Settings, scenario: Scenario) -> Result<Run, CliError> {
         let t = Duration::from_micros(world.t_us());
         let view = image.view();
         let started = Instant::now();
-        let (look, cycle, duty) = lockstep(&mut perception, &mut guidance, &mut shaper, &view, t)?;
+        let prediction = live.and_then(|_| guidance.tracker_mut().estimate(t));
+        let (look, region, cycle, mut duty) =
+            lockstep_windowed(&mut perception, &mut guidance, &mut shaper, &view, t)?;
         look_ms.push(started.elapsed().as_secs_f64() * 1e3);
+        if let Some(live) = live {
+            let f = LiveFrame {
+                image: &image,
+                frame,
+                t,
+                look: &look,
+                region,
+                prediction,
+                cycle: &cycle,
+            };
+            publish_live(live, &f, setup, &mut shaper, &mut duty, &mut rate);
+            // Real time, so that the page shows the robot as it would move.
+            if let Some(ahead) = t.checked_sub(wall.elapsed()) {
+                std::thread::sleep(ahead);
+            }
+        }
+        frame += 1;
         let tracked = cycle.track.is_some();
         let detected = look.seen.is_some();
         recorder.record(&sample(&truth, world.dt_s(), tracked, detected));
@@ -306,8 +400,17 @@ pub fn run(args: &SimArgs) -> Result<(), CliError> {
     }
     let setup = Settings::from_config(args.config.as_deref())?;
     let scenario = load_scenario(args.scenario.as_deref())?;
+    let server = match follower_web::WebOptions::resolve(args.web, &setup.web)? {
+        Some(web) => {
+            let live = Live::new(web.stream_fps);
+            let server = follower_web::WebServer::start(&web, live.clone())?;
+            Some((server, live))
+        }
+        None => None,
+    };
     let started = Instant::now();
-    let run = simulate(&setup, scenario)?;
+    let run = simulate_live(&setup, scenario, server.as_ref().map(|(_, l)| &**l))?;
+    drop(server);
     if let Some(dir) = &args.out {
         write_outputs(dir, &run, &setup).map_err(CliError::Runtime)?;
     }

@@ -155,13 +155,38 @@ pub fn walker_top_speed(scenario: &Scenario) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Whether a robot of top speed `robot_m_s` can keep up with `scenario`'s walker along the
-/// line of sight. Side steps are walked across the line of sight, so a scenario whose marker
-/// faces the robot counts as within reach of every robot.
-pub fn keeps_up(scenario: &Scenario, robot_m_s: f64) -> bool {
-    scenario.marker.facing == crate::scenario::Facing::Robot
-        || walker_top_speed(scenario) <= robot_m_s
+/// The speed a drawn robot really reaches driving straight at full duty, m/s: its slower
+/// wheel's (the top speed times the smaller wheel gain), which is what its configured top
+/// speed promises less the gain error its user does not know.
+pub fn straight_top_speed(p: &RobotParams) -> f64 {
+    p.max_wheel_speed_m_s * p.wheel_gain[0].min(p.wheel_gain[1])
 }
+
+/// How much faster than `scenario`'s walker a robot of top speed `robot_m_s` can drive along
+/// the line of sight: the ratio of the two speeds (infinite where the walker does not
+/// recede: side steps are walked across the line of sight, with the marker facing the robot).
+pub fn speed_reserve(scenario: &Scenario, robot_m_s: f64) -> f64 {
+    let walker = walker_top_speed(scenario);
+    if scenario.marker.facing == crate::scenario::Facing::Robot || walker <= 0.0 {
+        f64::INFINITY
+    } else {
+        robot_m_s / walker
+    }
+}
+
+/// Whether a robot of top speed `robot_m_s` can keep up with `scenario`'s walker along the
+/// line of sight (a speed reserve of at least 1). Side steps are walked across the line of
+/// sight, so a scenario whose marker faces the robot counts as within reach of every robot.
+pub fn keeps_up(scenario: &Scenario, robot_m_s: f64) -> bool {
+    speed_reserve(scenario, robot_m_s) >= 1.0
+}
+
+/// The speed reserve from which a robot counts as fast enough for a scenario, not merely as
+/// fast as its walker: 20 % more than the walker. Keeping up is not enough to close the gap
+/// that a start, a turn or an occlusion opens: the robot closes it at its surplus speed
+/// only, so at a 5 % reserve (0.025 m/s behind a 0.5 m/s walker) the 0.3 m a one-second
+/// occlusion opens takes 12 s to close, and at 20 % 3 s.
+pub const FAST_ENOUGH_RESERVE: f64 = 1.2;
 
 /// The spread of one metric over a population: median, 90th percentile, extremes.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -225,6 +250,7 @@ mod tests {
         let brisk = all.iter().find(|s| s.name == "brisk").unwrap();
         assert_eq!(walker_top_speed(brisk), 1.4);
         assert!(!keeps_up(brisk, 1.2) && keeps_up(brisk, 1.4));
+        assert!((speed_reserve(brisk, 1.68) - 1.2).abs() < 1e-12);
         let side = all.iter().find(|s| s.name == "side_steps").unwrap();
         assert!(keeps_up(side, 0.3));
         let r = DrawnRobot::draw(1, 3);

@@ -39,7 +39,10 @@ pub struct RobotRun {
     pub wheel_gain: [f64; 2],
     /// Its frame rate.
     pub fps: f64,
-    /// Whether it is at least as fast as the scenario's walker.
+    /// Its straight-line top speed over the scenario's walker's (its slower wheel's speed
+    /// at full duty; `null` where the walker does not recede).
+    pub speed_reserve: Option<f64>,
+    /// Whether it is at least as fast as the scenario's walker (a reserve of at least 1).
     pub keeps_up: bool,
     /// Mean absolute distance deviation, % of the follow distance.
     pub mean_error_pct: f64,
@@ -82,8 +85,11 @@ pub struct ScenarioResult {
     pub scenario: String,
     /// Its walker's top speed, m/s.
     pub walker_m_s: f64,
-    /// The robots at least as fast as the walker.
+    /// The robots at least as fast as the walker (their slower wheel's top speed).
     pub keeps_up: Group,
+    /// Of those, the robots fast enough to close a gap as well: at least
+    /// `follower_sim::population::FAST_ENOUGH_RESERVE` (1.2) times the walker's speed.
+    pub fast_enough: Group,
     /// The robots slower than the walker (no controller keeps their distance).
     pub too_slow: Group,
 }
@@ -120,6 +126,7 @@ fn robot_run(robot: &DrawnRobot, scenario: &Scenario, run: &Run, follow: f64) ->
     // Four decimals: far below what the simulation resolves, and the report stays readable
     // (the spreads are taken of these rounded values). A value that is not finite stays so.
     let r4 = |x: f64| follower_core::stats::round(x, 4).unwrap_or(x);
+    let straight = population::straight_top_speed(&p);
     RobotRun {
         robot: robot.index,
         top_speed_m_s: r4(p.max_wheel_speed_m_s),
@@ -127,7 +134,10 @@ fn robot_run(robot: &DrawnRobot, scenario: &Scenario, run: &Run, follow: f64) ->
         deadband: r4(p.deadband_duty),
         wheel_gain: p.wheel_gain.map(r4),
         fps: r4(robot.fps),
-        keeps_up: population::keeps_up(scenario, p.max_wheel_speed_m_s),
+        speed_reserve: Some(population::speed_reserve(scenario, straight))
+            .filter(|r| r.is_finite())
+            .map(r4),
+        keeps_up: population::keeps_up(scenario, straight),
         mean_error_pct: r4(run.metrics.mean_distance_error_m.unwrap_or(f64::NAN) / follow * 100.0),
         min_distance_m: r4(run.metrics.min_distance_m),
         reacquire_s: r4(run.metrics.reacquire_s),
@@ -181,19 +191,24 @@ pub fn run(
         .iter()
         .enumerate()
         .map(|(i, sc)| {
-            let of = |keeps: bool| {
+            let of = |keep: &dyn Fn(&RobotRun) -> bool| {
                 let group: Vec<&RobotRun> = runs
                     .iter()
-                    .filter(|(s, r)| *s == i && r.keeps_up == keeps)
+                    .filter(|(s, r)| *s == i && keep(r))
                     .map(|(_, r)| r)
                     .collect();
                 Group::of(&group)
             };
+            let fast_enough = |r: &RobotRun| {
+                r.speed_reserve
+                    .is_none_or(|v| v >= population::FAST_ENOUGH_RESERVE)
+            };
             ScenarioResult {
                 scenario: sc.name.clone(),
                 walker_m_s: population::walker_top_speed(sc),
-                keeps_up: of(true),
-                too_slow: of(false),
+                keeps_up: of(&|r| r.keeps_up),
+                fast_enough: of(&|r| r.keeps_up && fast_enough(r)),
+                too_slow: of(&|r| !r.keeps_up),
             }
         })
         .collect();
