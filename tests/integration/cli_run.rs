@@ -93,8 +93,11 @@ fn dry_run_follows_the_bundled_recording_and_stops_when_the_marker_is_gone() {
     );
 }
 
-#[test]
-fn sigterm_stops_the_motors_and_ends_the_run_within_a_second() {
+/// Runs the looping dry run, lets it drive, sends each of `signals` (`kill -NAME`) with a
+/// pause between, and waits for the exit: the time from the last signal to the exit, the
+/// motor log, and stderr.
+fn signalled(signals: &[&str]) -> (Duration, Vec<Rec>, String) {
+    use std::io::Read;
     let dir = tempfile::tempdir().unwrap();
     let log_path = dir.path().join("motors.jsonl");
     let mut child = follower()
@@ -108,12 +111,18 @@ fn sigterm_stops_the_motors_and_ends_the_run_within_a_second() {
     std::thread::sleep(Duration::from_millis(1500));
     let moving = read_log(&log_path);
     assert!(moving.iter().any(|r| r.left > 0.3), "{moving:?}");
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(status.success());
-    let signalled = Instant::now();
+    let mut signalled = Instant::now();
+    for (i, signal) in signals.iter().enumerate() {
+        if i > 0 {
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        let status = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .expect("kill");
+        assert!(status.success());
+        signalled = Instant::now();
+    }
     let exit = loop {
         if let Some(s) = child.try_wait().expect("wait") {
             break s;
@@ -125,18 +134,70 @@ fn sigterm_stops_the_motors_and_ends_the_run_within_a_second() {
         std::thread::sleep(Duration::from_millis(10));
     };
     let took = signalled.elapsed();
-    assert!(exit.success(), "{exit:?}");
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_string(&mut err).expect("stderr");
+    }
+    assert!(exit.success(), "{exit:?}: {err}");
+    (took, read_log(&log_path), err)
+}
+
+/// SIGTERM, SIGINT and SIGHUP each stop the motors and end the run cleanly (exit 0, the
+/// motor log's last line a stop, the summary's `ended_by` "signal").
+fn stops_on(signal: &str) {
+    let (took, log, err) = signalled(&[signal]);
     assert!(
         took < Duration::from_secs(1),
-        "exited {took:?} after SIGTERM"
+        "exited {took:?} after SIG{signal}"
     );
-    let log = read_log(&log_path);
     let last = log.last().unwrap();
     assert_eq!(
         (last.left, last.right),
         (0.0, 0.0),
         "last line is a stop: {log:?}"
     );
+    assert!(err.contains("\"ended_by\":\"signal\""), "{err}");
+}
+
+#[test]
+fn sigterm_stops_the_motors_and_ends_the_run_within_a_second() {
+    stops_on("TERM");
+}
+
+#[test]
+fn sigint_stops_the_motors_and_ends_the_run_within_a_second() {
+    stops_on("INT");
+}
+
+#[test]
+fn sighup_stops_the_motors_and_ends_the_run_within_a_second() {
+    stops_on("HUP");
+}
+
+/// SIGUSR1 prints a report line (the run so far and the interval's latency) and the run
+/// goes on; the next report covers only the time since the previous one.
+#[test]
+fn sigusr1_prints_a_report_and_the_run_goes_on() {
+    let (_, log, err) = signalled(&["USR1", "USR1", "TERM"]);
+    let reports: Vec<serde_json::Value> = err
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["kind"] == "report")
+        .collect();
+    assert_eq!(reports.len(), 2, "{err}");
+    let (a, b) = (&reports[0], &reports[1]);
+    assert!(a["frames"].as_u64() < b["frames"].as_u64(), "{err}");
+    assert!(
+        a["interval_s"].as_f64().unwrap() > 1.0,
+        "from the start: {err}"
+    );
+    let second = b["interval_s"].as_f64().unwrap();
+    assert!(
+        second > 0.2 && second < 1.0,
+        "since the first report: {err}"
+    );
+    assert!(a["interval_latency_p99_us"].as_f64().is_some(), "{err}");
+    assert!(log.last().is_some_and(|r| r.left == 0.0 && r.right == 0.0));
 }
 
 #[test]

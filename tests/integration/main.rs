@@ -15,6 +15,7 @@ mod cli_run;
 mod cli_sim;
 mod cli_step;
 mod cli_track;
+mod cli_web;
 mod scenes;
 
 use std::path::{Path, PathBuf};

@@ -1,6 +1,7 @@
 //! The raw command line, as clap parses it. Nothing here is validated beyond its type: the
 //! subcommand modules turn these values into checked settings.
 
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::str::FromStr;
 
@@ -234,6 +235,11 @@ pub struct RunArgs {
     /// Log more: -v traces every control cycle and observation (debug), -vv everything.
     #[arg(short, long, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// The live view (docs/live-view.md): serve the page, the camera stream, the telemetry
+    /// and STOP / RESUME on ADDR:PORT [default: `[web] listen`, else 127.0.0.1:8080]. Off
+    /// unless this or `[web] listen` asks for it.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1)]
+    pub web: Option<Option<SocketAddr>>,
 }
 
 impl RunArgs {
@@ -284,6 +290,10 @@ pub struct SimArgs {
     /// Seed of the population's robots.
     #[arg(long, default_value_t = 1, requires = "population")]
     pub seed: u64,
+    /// The live view of the simulated robot (docs/live-view.md) on ADDR:PORT [default:
+    /// `[web] listen`, else 127.0.0.1:8080]; the simulation then runs at real time.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, conflicts_with = "population")]
+    pub web: Option<Option<SocketAddr>>,
 }
 
 /// `follower render`.
@@ -420,5 +430,23 @@ mod tests {
         assert_eq!(d.paths, [PathBuf::from("a.png"), PathBuf::from("dir")]);
         assert!(Cli::try_parse_from(["follower", "detect"]).is_err());
         assert!(Cli::try_parse_from(["follower", "bench", "--iterations", "0", "x"]).is_err());
+    }
+
+    #[test]
+    fn web_is_off_alone_or_with_an_address() {
+        let web = |args: &[&str]| {
+            let cli = Cli::try_parse_from(args).unwrap();
+            let Command::Run(r) = cli.command else {
+                panic!("not run")
+            };
+            r.web
+        };
+        assert_eq!(web(&["follower", "run", "--dry-run"]), None);
+        assert_eq!(web(&["follower", "run", "--web", "--dry-run"]), Some(None));
+        assert_eq!(
+            web(&["follower", "run", "--dry-run", "--web", "0.0.0.0:9000"]),
+            Some(Some("0.0.0.0:9000".parse().unwrap()))
+        );
+        assert!(Cli::try_parse_from(["follower", "run", "--web", "robot"]).is_err());
     }
 }

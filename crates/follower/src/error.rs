@@ -57,3 +57,13 @@ impl From<follower_runtime::Error> for CliError {
         }
     }
 }
+
+impl From<follower_web::WebError> for CliError {
+    fn from(e: follower_web::WebError) -> Self {
+        match e {
+            // An address that cannot be listened on is the user's to fix: exit 2.
+            follower_web::WebError::Listen { .. } => CliError::usage(e),
+            other => CliError::Runtime(anyhow::Error::new(other)),
+        }
+    }
+}
