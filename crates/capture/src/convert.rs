@@ -330,6 +330,8 @@ impl Converter {
     /// Converts one buffer into `frame` (its size and pixels; `seq` and `timestamp` are left
     /// to the caller). A buffer shorter than a whole frame is refused with
     /// [`CaptureError::FrameSize`] even if its Y plane is complete: it is a truncated frame.
+    /// An MJPEG buffer that decodes is also copied into `frame.jpeg` (for the live view);
+    /// for every other format, and on any error, `frame.jpeg` is left empty.
     pub fn convert(&self, src: &[u8], frame: &mut Frame) -> Result<(), CaptureError> {
         if let Some(expected) = self.frame_len() {
             if src.len() < expected {
@@ -339,13 +341,21 @@ impl Converter {
                 });
             }
         }
+        frame.jpeg.clear();
         let (w, h, s) = (self.width, self.height, self.stride);
         match self.format {
             PixelFormat::Grey | PixelFormat::Nv12 | PixelFormat::Yu12 => {
                 luma_plane_to_gray(src, w, h, s, frame)
             }
             PixelFormat::Yuyv => yuyv_to_gray(src, w, h, s, frame),
-            PixelFormat::Mjpeg => self.mjpeg.decode_into(src, w, h, frame),
+            PixelFormat::Mjpeg => {
+                self.mjpeg.decode_into(src, w, h, frame)?;
+                // A copy into a reused buffer (no allocation once it has a frame's size):
+                // a few tens of microseconds for the live view's sake, next to the decode's
+                // milliseconds.
+                frame.jpeg.extend_from_slice(src);
+                Ok(())
+            }
         }
     }
 }
@@ -503,6 +513,22 @@ mod tests {
         if let Err(e) = e {
             assert!(e.is_frame_error(), "{e:?}");
         }
+    }
+
+    #[test]
+    fn an_mjpeg_frame_keeps_the_camera_bytes_and_other_formats_none() {
+        let c = Converter::new(PixelFormat::Mjpeg, 32, 16, 0).unwrap();
+        let mut f = Frame::default();
+        let jpeg = jpeg_rgb(32, 16, [10, 200, 30]);
+        c.convert(&jpeg, &mut f).unwrap();
+        assert_eq!(f.jpeg, jpeg, "the camera's bytes, unchanged");
+        // A frame that fails leaves nothing to forward (no stale JPEG of an older frame).
+        assert!(c.convert(b"\xff\xd8 not a jpeg", &mut f).is_err());
+        assert!(f.jpeg.is_empty());
+        c.convert(&jpeg, &mut f).unwrap();
+        let grey = Converter::new(PixelFormat::Grey, 32, 16, 32).unwrap();
+        grey.convert(&[9; 32 * 16], &mut f).unwrap();
+        assert!(f.jpeg.is_empty(), "a grey frame after an MJPEG one");
     }
 
     /// Found by the `convert_yuyv` fuzz target: a YUYV width whose row (two bytes a pixel)

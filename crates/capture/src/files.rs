@@ -58,6 +58,7 @@ pub fn decode_gray(bytes: &[u8], path: &Path) -> Result<Frame, CaptureError> {
         data: luma.into_raw(),
         seq: 0,
         timestamp: Duration::ZERO,
+        jpeg: Vec::new(),
     })
 }
 

@@ -69,6 +69,10 @@ pub struct Frame {
     /// Time of the frame relative to the source's start. Sources without a clock (files on
     /// disk without an index) derive it from `seq` and a nominal frame interval.
     pub timestamp: Duration,
+    /// The camera's own JPEG of this frame when it came as MJPEG (exactly the bytes it sent,
+    /// Huffman tables or not), else empty. The live view forwards it instead of encoding
+    /// `data` again; the buffer is reused like `data`.
+    pub jpeg: Vec<u8>,
 }
 
 impl Frame {
@@ -86,6 +90,7 @@ impl Frame {
             data,
             seq,
             timestamp,
+            jpeg: Vec::new(),
         })
     }
 

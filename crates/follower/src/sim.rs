@@ -180,6 +180,7 @@ fn publish_live(
     if live.wants_frame(f.t) {
         live.publish_frame(Shot {
             data: f.image.data.clone(),
+            jpeg: Vec::new(),
             overlay: overlay.clone(),
         });
     }

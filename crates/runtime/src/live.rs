@@ -155,6 +155,9 @@ pub struct Telemetry {
 pub struct Shot {
     /// 8-bit grey pixels, row-major, `width * height` bytes.
     pub data: Vec<u8>,
+    /// The camera's own JPEG of the frame (an MJPEG camera's bytes, as they came), or empty.
+    /// At full resolution the stream forwards it instead of encoding `data`.
+    pub jpeg: Vec<u8>,
     /// The frame's overlay (its size and sequence number included).
     pub overlay: Overlay,
 }

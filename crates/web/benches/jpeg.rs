@@ -1,6 +1,6 @@
 //! The live view's cost per streamed frame: a 640 x 480 grey camera frame (the bundled
 //! recording's size, rendered by the scene renderer) to the multipart part, at full and at
-//! half resolution. `cargo bench -p follower-web --bench jpeg`.
+//! half resolution, and an MJPEG camera's own JPEG forwarded. `cargo bench -p follower-web --bench jpeg`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use follower_runtime::config::StreamResolution;
@@ -16,6 +16,7 @@ fn frame() -> Shot {
     let data = (0..h).flat_map(|y| view.row(y).to_vec()).collect();
     Shot {
         data,
+        jpeg: Vec::new(),
         overlay: Overlay {
             width: w,
             height: h,
@@ -35,6 +36,12 @@ fn bench(c: &mut Criterion) {
             b.iter(|| follower_web::stream::part(&shot, res).map(|p| p.jpeg_len))
         });
     }
+    // An MJPEG camera's frame, forwarded instead of encoded (its JPEG made once here).
+    let mut camera = shot.clone();
+    camera.jpeg = follower_web::stream::encode_jpeg(&shot.data, 640, 480, 80).unwrap_or_default();
+    c.bench_function("part_640x480_forwarded", |b| {
+        b.iter(|| follower_web::stream::part(&camera, StreamResolution::Full).map(|p| p.jpeg_len))
+    });
 }
 
 criterion_group!(benches, bench);

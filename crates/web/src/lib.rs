@@ -20,12 +20,14 @@
 //! the JPEG encoder on that runtime's blocking pool: nothing here runs on the control loop's
 //! thread, and the loop never waits for it (it only replaces `watch` values in
 //! [`follower_runtime::live::Live`]). One module per job: [`access`] (where it listens, the
-//! token), [`stream`] (encoding and the multipart body), this module (the routes and the
+//! token), [`stream`] (encoding and the multipart body), [`mjpeg`] (a camera's own JPEG
+//! frames forwarded as they came), this module (the routes and the
 //! server's thread).
 
 #![warn(missing_docs)]
 
 pub mod access;
+pub mod mjpeg;
 pub mod stream;
 
 use std::net::SocketAddr;
@@ -77,6 +79,12 @@ pub enum WebError {
         width: usize,
         /// The frame's height.
         height: usize,
+    },
+    /// A camera's own JPEG frame whose header could not be walked (so it is not forwarded).
+    #[error("a camera JPEG frame cannot be forwarded: {problem}")]
+    CameraJpeg {
+        /// What is wrong with it.
+        problem: &'static str,
     },
     /// The JPEG encoder or the overlay's serialisation failed.
     #[error("encoding a frame: {0}")]

@@ -85,9 +85,17 @@ pub fn encode_jpeg(
     Ok(out)
 }
 
-/// The multipart part of `shot`: its headers (the frame's sequence number, and its overlay
-/// as one line of JSON in `X-Overlay`, in camera pixels), the JPEG, and the next boundary.
-pub fn part(shot: &Shot, resolution: StreamResolution) -> Result<Part, WebError> {
+/// The JPEG of `shot` at `resolution`: at full resolution the camera's own JPEG when it
+/// sent one (forwarded, with the standard Huffman tables filled in where it left them out:
+/// [`crate::mjpeg`]), else the grey frame encoded (halved first at half resolution). A
+/// camera JPEG that cannot be forwarded falls back to encoding, with a warning.
+pub fn jpeg_of(shot: &Shot, resolution: StreamResolution) -> Result<Vec<u8>, WebError> {
+    if resolution == StreamResolution::Full && !shot.jpeg.is_empty() {
+        match crate::mjpeg::with_huffman_tables(&shot.jpeg) {
+            Ok(jpeg) => return Ok(jpeg.into_owned()),
+            Err(e) => tracing::warn!("live view: {e}; encoding the grey frame instead"),
+        }
+    }
     if shot.data.len() != shot.overlay.width * shot.overlay.height {
         return Err(WebError::FrameSize {
             width: shot.overlay.width,
@@ -95,7 +103,14 @@ pub fn part(shot: &Shot, resolution: StreamResolution) -> Result<Part, WebError>
         });
     }
     let (pixels, w, h) = scaled(shot, resolution);
-    let jpeg = encode_jpeg(&pixels, w, h, QUALITY)?;
+    encode_jpeg(&pixels, w, h, QUALITY)
+}
+
+/// The multipart part of `shot`: its headers (the frame's sequence number, and its overlay
+/// as one line of JSON in `X-Overlay`, in camera pixels), the JPEG ([`jpeg_of`]), and the
+/// next boundary.
+pub fn part(shot: &Shot, resolution: StreamResolution) -> Result<Part, WebError> {
+    let jpeg = jpeg_of(shot, resolution)?;
     let overlay =
         serde_json::to_string(&shot.overlay).map_err(|e| WebError::Encode(e.to_string()))?;
     let head = format!(
@@ -169,6 +184,7 @@ mod tests {
     fn shot(w: usize, h: usize) -> Shot {
         Shot {
             data: (0..w * h).map(|i| (i % 251) as u8).collect(),
+            jpeg: Vec::new(),
             overlay: Overlay {
                 frame: 7,
                 width: w,
@@ -182,6 +198,7 @@ mod tests {
     fn half_resolution_averages_2x2_blocks() {
         let s = Shot {
             data: vec![0, 4, 8, 9, 100, 0, 8, 9, 1, 1, 1, 1],
+            jpeg: Vec::new(),
             overlay: Overlay {
                 width: 4,
                 height: 3,
@@ -213,6 +230,43 @@ mod tests {
             let img = image::load_from_memory(jpeg).unwrap();
             assert_eq!((img.width() as usize, img.height() as usize), size);
         }
+    }
+
+    /// The JPEG in a part's bytes.
+    fn part_jpeg(p: &Part) -> &[u8] {
+        let head_end = p.bytes.windows(4).position(|w| w == b"\r\n\r\n").unwrap() + 4;
+        &p.bytes[head_end..head_end + p.jpeg_len]
+    }
+
+    #[test]
+    fn a_camera_jpeg_is_forwarded_at_full_resolution_and_re_encoded_at_half() {
+        let mut s = shot(64, 48);
+        // A colour JPEG with its tables, as a camera that keeps them sends it: forwarded
+        // byte for byte (the grey data is not what the stream shows).
+        let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([x as u8 * 4, 0, y as u8]));
+        let mut camera = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut camera, 90)
+            .encode_image(&img)
+            .unwrap();
+        s.jpeg = camera.clone();
+        let full = part(&s, StreamResolution::Full).unwrap();
+        assert_eq!(part_jpeg(&full), &camera[..]);
+        let half = part(&s, StreamResolution::Half).unwrap();
+        let img = image::load_from_memory(part_jpeg(&half)).unwrap();
+        assert_eq!((img.width(), img.height()), (32, 24));
+        assert_eq!(
+            img.color(),
+            image::ColorType::L8,
+            "encoded from the grey frame"
+        );
+        // A camera JPEG that cannot be walked: the grey frame is encoded instead.
+        s.jpeg = b"\xff\xd8garbage".to_vec();
+        let fallback = part(&s, StreamResolution::Full).unwrap();
+        let img = image::load_from_memory(part_jpeg(&fallback)).unwrap();
+        assert_eq!(
+            (img.width(), img.height(), img.color()),
+            (64, 48, image::ColorType::L8)
+        );
     }
 
     #[test]

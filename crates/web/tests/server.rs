@@ -2,7 +2,8 @@
 //! rendered frames paced like a 30 fps camera, the recording mock motors, and the server on
 //! a free loopback port, spoken to over plain TCP. What is checked: the token rules, the
 //! state's field names (those of `follower step`'s lines, plus the overlay), STOP reaching
-//! the mock motors through the guard and holding until RESUME, the stream's parts, and a
+//! the mock motors through the guard and holding until RESUME, the stream's parts (an MJPEG
+//! camera's own JPEG forwarded as it came), and a
 //! stalled stream client not holding up the loop or the other clients.
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -29,10 +30,12 @@ struct Paced {
     seq: u64,
     start: Instant,
     stop: Arc<AtomicBool>,
+    /// The camera's own JPEG sent with every frame (an MJPEG camera), or empty.
+    jpeg: Vec<u8>,
 }
 
 impl Paced {
-    fn new(stop: Arc<AtomicBool>) -> Self {
+    fn new(stop: Arc<AtomicBool>, jpeg: Vec<u8>) -> Self {
         let f = Scene::default()
             .with_marker(MarkerPose::at(2.0, 5.0, 0.0), 0.096)
             .render()
@@ -43,6 +46,7 @@ impl Paced {
             seq: 0,
             start: Instant::now(),
             stop,
+            jpeg,
         }
     }
 }
@@ -58,6 +62,8 @@ impl FrameSource for Paced {
         }
         frame.reshape(self.size.0, self.size.1);
         frame.data.copy_from_slice(&self.image);
+        frame.jpeg.clear();
+        frame.jpeg.extend_from_slice(&self.jpeg);
         frame.seq = self.seq;
         frame.timestamp = due;
         self.seq += 1;
@@ -76,6 +82,11 @@ struct Rig {
 
 impl Rig {
     fn start(token: Option<&str>) -> Self {
+        Self::start_with_jpeg(token, Vec::new())
+    }
+
+    /// A rig whose camera sends `jpeg` beside each grey frame, as an MJPEG camera does.
+    fn start_with_jpeg(token: Option<&str>, jpeg: Vec<u8>) -> Self {
         let mut settings = Settings::from_config(None).unwrap();
         settings.web = WebConfig {
             token: token.map(str::to_owned),
@@ -95,7 +106,7 @@ impl Rig {
         let log = mock.log();
         let daemon = Daemon::new(&settings).unwrap().with_live(Arc::clone(&live));
         let seams = Seams {
-            source: Box::new(Paced::new(Arc::clone(&stop))),
+            source: Box::new(Paced::new(Arc::clone(&stop), jpeg)),
             driver: Box::new(mock),
             clock: Arc::new(SystemClock::new()),
             stop: Arc::clone(&stop),
@@ -298,6 +309,30 @@ fn without_a_token_nothing_asks_for_one() {
     let rig = Rig::start(None);
     assert_eq!(request(rig.addr(), "GET", "/api/state", &[]).0, 200);
     assert_eq!(request(rig.addr(), "POST", "/api/resume", &[]).0, 200);
+    rig.finish();
+}
+
+#[test]
+fn an_mjpeg_cameras_own_frames_are_streamed_as_they_came() {
+    // A colour JPEG of the camera's size with its Huffman tables (a camera that keeps them;
+    // the tables' insertion for one that leaves them out is follower-web's mjpeg unit test).
+    let img = image::RgbImage::from_fn(640, 480, |x, y| {
+        image::Rgb([(x % 256) as u8, (y % 256) as u8, 90])
+    });
+    let mut camera = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut camera, 75)
+        .encode_image(&img)
+        .unwrap();
+    let rig = Rig::start_with_jpeg(None, camera.clone());
+    let mut stream = open_stream(rig.addr(), "");
+    for _ in 0..3 {
+        let (_, jpeg) = next_part(&mut stream);
+        assert_eq!(
+            jpeg, camera,
+            "the camera's bytes, not a re-encoding of the grey frame"
+        );
+    }
+    drop(stream);
     rig.finish();
 }
 

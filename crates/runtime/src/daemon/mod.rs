@@ -592,6 +592,7 @@ fn detector_thread(
             if live.wants_frame(t) {
                 live.publish_frame(Shot {
                     data: frame.data.clone(),
+                    jpeg: frame.jpeg.clone(),
                     overlay: overlay.clone(),
                 });
             }
