@@ -138,6 +138,9 @@ impl WebServer {
         let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .thread_name("web-encode")
+            // The blocking pool is the JPEG encoder's: it yields to the detector and the
+            // control loop (the server's own thread, which answers STOP, is left as it is).
+            .on_thread_start(stream::below_the_loop)
             .build()
             .map_err(|source| WebError::Io {
                 what: "live view: starting its runtime",

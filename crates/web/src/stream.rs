@@ -129,6 +129,29 @@ pub fn part(shot: &Shot, resolution: StreamResolution) -> Result<Part, WebError>
     })
 }
 
+/// Puts the calling thread (an encoder thread of the live view's blocking pool) in Linux's
+/// `SCHED_IDLE` class: it runs only on CPU time the daemon's other threads leave, so a
+/// viewer's JPEG encoding never delays a frame's detection or command, on a 2-core machine
+/// least of all; under full load the stream slows down instead. Where the call is refused
+/// (not Linux, or a seccomp filter that answers EPERM) the encoder runs at normal priority
+/// and a debug line says so.
+pub fn below_the_loop() {
+    #[cfg(target_os = "linux")]
+    {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: `sched_setscheduler` with pid 0 changes only the calling thread's policy;
+        // `param` is a valid, initialised `sched_param` that outlives the call, and
+        // SCHED_IDLE takes priority 0.
+        let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) };
+        if r != 0 {
+            tracing::debug!(
+                "live view: the encoder keeps its priority (SCHED_IDLE refused: {})",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
+}
+
 /// The encoder task: the newest frame of `live`, encoded on the blocking pool, into
 /// `parts`. Ends when `live`'s frame sender is gone.
 pub async fn encoder(
@@ -267,6 +290,22 @@ mod tests {
             (img.width(), img.height(), img.color()),
             (64, 48, image::ColorType::L8)
         );
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_encoder_thread_yields_to_the_loop_and_only_it() {
+        // SAFETY (both calls): sched_getscheduler(0) only reads the calling thread's policy.
+        let policy = || unsafe { libc::sched_getscheduler(0) };
+        let before = policy();
+        let inside = std::thread::spawn(move || {
+            below_the_loop();
+            policy()
+        })
+        .join()
+        .unwrap();
+        assert_eq!(inside, libc::SCHED_IDLE);
+        assert_eq!(policy(), before, "the calling thread only");
     }
 
     #[test]
