@@ -192,3 +192,96 @@ fn turns_output_equals_the_golden_file() {
         "the sim output differs from the golden snapshot (see tests/golden/README.md)"
     );
 }
+
+/// `sim --population`: three robots of seed 1 through every population scenario. The
+/// issue's safety rules hold (no run inside the minimum distance; every robot that keeps up
+/// finds the marker again within 0.3 s of the 1 s occlusion), the groups partition the robots, and the
+/// files of `--out` say what stdout says. (The spreads' targets are measured on 50 robots,
+/// docs/simulation.md; three robots only check the machinery and the rules.)
+#[test]
+fn a_small_population_keeps_the_safety_rules_and_writes_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pop");
+    let o = run([
+        "sim".as_ref(),
+        "--population".as_ref(),
+        "3".as_ref(),
+        "--seed".as_ref(),
+        "1".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert_eq!(text.lines().count(), 1, "one JSON object: {text}");
+    let p: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(p["robots"], 3);
+    assert_eq!(p["seed"], 1);
+    let min_allowed = f(&p, "min_allowed_m");
+    let scenarios = p["scenarios"].as_array().unwrap();
+    // One result per scenario file of scenarios/population, each under its own name.
+    let shipped = std::fs::read_dir(crate::repo_root().join("scenarios/population"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "toml")
+        })
+        .count();
+    let mut named: Vec<&str> = scenarios
+        .iter()
+        .map(|s| s["scenario"].as_str().unwrap())
+        .collect();
+    named.sort_unstable();
+    named.dedup();
+    assert_eq!(
+        (named.len(), scenarios.len()),
+        (shipped, shipped),
+        "{named:?}"
+    );
+    assert!(named.contains(&"occlusion_1s"), "{named:?}");
+    for s in scenarios {
+        let count = |g: &str| s[g]["robots"].as_u64().unwrap();
+        assert_eq!(count("keeps_up") + count("too_slow"), 3, "{s}");
+        assert!(count("fast_enough") <= count("keeps_up"), "{s}");
+    }
+    // runs.jsonl: one line per robot and scenario, scenario by scenario.
+    let runs = std::fs::read_to_string(out.join("runs.jsonl")).unwrap();
+    let runs: Vec<serde_json::Value> = runs
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(runs.len(), 3 * scenarios.len());
+    let mut reacquired = 0;
+    for (i, r) in runs.iter().enumerate() {
+        let s = &scenarios[i / 3];
+        assert_eq!(r["robot"], i % 3, "{r}");
+        assert!(
+            f(r, "min_distance_m") >= min_allowed,
+            "{}: came inside the minimum distance: {r}",
+            s["scenario"]
+        );
+        // A robot slower than the walker can fall out of the detector's range during the
+        // occlusion; the rule is for the robots that keep up (robot 2 of seed 1 does).
+        if s["scenario"] == "occlusion_1s" && r["keeps_up"] == true {
+            assert!(f(r, "reacquire_s") < 0.3, "re-acquisition: {r}");
+            reacquired += 1;
+        }
+    }
+    assert!(reacquired > 0, "no robot kept up through the occlusion");
+    for (k, s) in scenarios.iter().enumerate() {
+        let keeping = runs[3 * k..3 * k + 3]
+            .iter()
+            .filter(|r| r["keeps_up"] == true)
+            .count() as u64;
+        assert_eq!(keeping, s["keeps_up"]["robots"].as_u64().unwrap(), "{s}");
+    }
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("population.json")).unwrap())
+            .unwrap();
+    assert_eq!(file, p);
+    let svg = std::fs::read_to_string(out.join("run.svg")).unwrap();
+    assert!(svg.contains("<svg"), "{}", &svg[..svg.len().min(200)]);
+}
