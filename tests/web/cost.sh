@@ -3,7 +3,9 @@
 # --loop --web` on the bundled recording for SECONDS each, with 0, 1 and 3 viewers of
 # /stream.mjpg (curl, reading as fast as it can), ROUNDS times in turn so that the machine's
 # noise falls on every case alike; prints each run's latency summary (the daemon's last
-# stderr line) as one JSON line with the number of viewers.
+# stderr line) as one JSON line with the number of viewers, then per number of viewers the
+# median over the rounds of each run's median and p99 and the range of the p99s (the
+# figures of docs/live-view.md's "Cost").
 #
 #   tests/web/cost.sh [FOLLOWER_BINARY] [SECONDS] [ROUNDS]
 set -euo pipefail
@@ -25,6 +27,19 @@ for round in $(seq "$rounds"); do
     sleep "$seconds"
     kill -TERM "$daemon"; wait "$daemon" || true
     wait
-    printf '{"round":%s,"viewers":%s,"summary":%s}\n' "$round" "$viewers" "$(tail -1 "$work/err")"
+    printf '{"round":%s,"viewers":%s,"summary":%s}\n' "$round" "$viewers" "$(tail -1 "$work/err")" \
+      | tee -a "$work/runs.jsonl"
   done
 done
+python3 - "$work/runs.jsonl" <<'PY'
+import json, statistics, sys
+runs = {}
+for line in open(sys.argv[1]):
+    d = json.loads(line)
+    runs.setdefault(d["viewers"], []).append(d["summary"])
+for viewers, r in sorted(runs.items()):
+    p99 = [s["latency_p99_us"] / 1e3 for s in r]
+    med = statistics.median(s["latency_median_us"] / 1e3 for s in r)
+    print(f"viewers {viewers}: {len(r)} runs, median {med:.2f} ms, p99 {statistics.median(p99):.2f} ms"
+          f" ({min(p99):.2f}-{max(p99):.2f})")
+PY

@@ -350,9 +350,9 @@ impl Converter {
             PixelFormat::Yuyv => yuyv_to_gray(src, w, h, s, frame),
             PixelFormat::Mjpeg => {
                 self.mjpeg.decode_into(src, w, h, frame)?;
-                // A copy into a reused buffer (no allocation once it has a frame's size):
-                // a few tens of microseconds for the live view's sake, next to the decode's
-                // milliseconds.
+                // A copy of the compressed frame into a reused buffer (no allocation once it
+                // has a frame's size), for the live view's sake: far less work than the
+                // decode above, which reads the same bytes and writes every pixel.
                 frame.jpeg.extend_from_slice(src);
                 Ok(())
             }

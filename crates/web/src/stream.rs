@@ -10,6 +10,7 @@
 //! show one frame late). A client whose socket is full is simply not polled until it
 //! drains, and then gets the newest part: it drops frames, nobody waits for it.
 
+use std::borrow::Cow;
 use std::convert::Infallible;
 use std::sync::Arc;
 
@@ -88,11 +89,12 @@ pub fn encode_jpeg(
 /// The JPEG of `shot` at `resolution`: at full resolution the camera's own JPEG when it
 /// sent one (forwarded, with the standard Huffman tables filled in where it left them out:
 /// [`crate::mjpeg`]), else the grey frame encoded (halved first at half resolution). A
-/// camera JPEG that cannot be forwarded falls back to encoding, with a warning.
-pub fn jpeg_of(shot: &Shot, resolution: StreamResolution) -> Result<Vec<u8>, WebError> {
+/// camera JPEG that cannot be forwarded falls back to encoding, with a warning. A camera
+/// JPEG that needs nothing added is borrowed, not copied.
+pub fn jpeg_of(shot: &Shot, resolution: StreamResolution) -> Result<Cow<'_, [u8]>, WebError> {
     if resolution == StreamResolution::Full && !shot.jpeg.is_empty() {
         match crate::mjpeg::with_huffman_tables(&shot.jpeg) {
-            Ok(jpeg) => return Ok(jpeg.into_owned()),
+            Ok(jpeg) => return Ok(jpeg),
             Err(e) => tracing::warn!("live view: {e}; encoding the grey frame instead"),
         }
     }
@@ -103,7 +105,7 @@ pub fn jpeg_of(shot: &Shot, resolution: StreamResolution) -> Result<Vec<u8>, Web
         });
     }
     let (pixels, w, h) = scaled(shot, resolution);
-    encode_jpeg(&pixels, w, h, QUALITY)
+    encode_jpeg(&pixels, w, h, QUALITY).map(Cow::Owned)
 }
 
 /// The multipart part of `shot`: its headers (the frame's sequence number, and its overlay
