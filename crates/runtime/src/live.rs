@@ -104,7 +104,8 @@ pub struct Faults {
     pub dropped_frames: u64,
     /// Detections the tracker refused (weak, outside the track's gate).
     pub rejected_detections: u64,
-    /// Times the camera went stale (no frame for `tracking.lost_timeout_s`: motors stopped).
+    /// Times the camera stalled (no frame for three measured frame periods, at most
+    /// `tracking.lost_timeout_s`: motors stopped); the run summary's `camera_stalls`.
     pub stale_camera: u64,
 }
 

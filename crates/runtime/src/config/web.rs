@@ -33,14 +33,6 @@ impl StreamResolution {
             Self::Half => "half",
         }
     }
-
-    /// How many camera pixels one stream pixel spans along each axis (1 or 2).
-    pub fn factor(self) -> usize {
-        match self {
-            Self::Full => 1,
-            Self::Half => 2,
-        }
-    }
 }
 
 impl std::str::FromStr for StreamResolution {

@@ -306,11 +306,6 @@ impl ControlLoop {
         }
     }
 
-    /// The stall rule.
-    pub fn stall_rule(&self) -> StallRule {
-        self.rule
-    }
-
     /// The camera's frame period as measured so far (the nominal one before the first
     /// interval between two frames).
     pub fn frame_period(&self) -> Duration {

@@ -298,12 +298,6 @@ impl Daemon {
         self.period
     }
 
-    /// When the camera counts as stalled (three frame periods, measured; at most
-    /// `tracking.lost_timeout_s`).
-    pub fn stall_rule(&self) -> StallRule {
-        self.stall
-    }
-
     /// The motor guard's settings (dead-man timeout, tick, shaping).
     pub fn guard_config(&self) -> GuardConfig {
         self.guard
@@ -607,10 +601,6 @@ fn detector_thread(
 struct LiveState {
     /// The guard holds the motors for the operator's STOP.
     held: bool,
-    /// The camera was stale at the last cycle.
-    stale: bool,
-    /// Times the camera went stale.
-    stale_count: u64,
     rate: FrameRate,
     /// The control law's follow and minimum distances.
     distances: (f64, f64),
@@ -628,10 +618,6 @@ impl LiveState {
         dropped_frames: u64,
     ) -> Telemetry {
         let (follow_distance_m, min_distance_m) = self.distances;
-        if decision.camera_stale && !self.stale {
-            self.stale_count += 1;
-        }
-        self.stale = decision.camera_stale;
         let counts = control.counts();
         let overlay = live.overlay();
         let track = decision.cycle.track;
@@ -653,7 +639,7 @@ impl LiveState {
             faults: Faults {
                 dropped_frames,
                 rejected_detections: counts.rejected,
-                stale_camera: self.stale_count,
+                stale_camera: counts.camera_stalls,
             },
             viewers: live.viewers(),
             overlay,
