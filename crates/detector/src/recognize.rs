@@ -675,8 +675,8 @@ const MAX_CROWD: usize = 6;
 fn not_in_a_crowd(cands: &[Candidate], hom: &[[f64; 3]; 3], h: &Hypothesis) -> Option<()> {
     let inv = invert3(hom)?;
     let w = |p: P2| inv[2][0] * p[0] + inv[2][1] * p[1] + inv[2][2];
-    let side = w(apply_h(hom, [4.0, 4.0])).signum();
-    let (lo, hi) = (-CROWD_REACH, 8.0 + CROWD_REACH);
+    let side = w(apply_h(hom, crate::marker::MARKER_CENTER)).signum();
+    let (lo, hi) = (-CROWD_REACH, crate::marker::MARKER_SIDE_UNITS + CROWD_REACH);
     let mut crowd = 0;
     for (k, c) in cands.iter().enumerate() {
         if h.taken.contains(&Some(k as u32)) || w(c.center).signum() != side {
@@ -684,7 +684,8 @@ fn not_in_a_crowd(cands: &[Candidate], hom: &[[f64; 3]; 3], h: &Hypothesis) -> O
         }
         let u = apply_h(&inv, c.center);
         let near = (lo..=hi).contains(&u[0]) && (lo..=hi).contains(&u[1]);
-        let on_paper = (0.0..=8.0).contains(&u[0]) && (0.0..=8.0).contains(&u[1]);
+        let paper = 0.0..=crate::marker::MARKER_SIDE_UNITS;
+        let on_paper = paper.contains(&u[0]) && paper.contains(&u[1]);
         if !near || on_paper {
             continue;
         }
