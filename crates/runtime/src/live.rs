@@ -217,8 +217,10 @@ impl Live {
         let now = t.as_micros() as u64;
         let last = self.last_shot_us.load(Ordering::Relaxed);
         // A tolerance of half a frame at 30 fps keeps a 10 fps stream of a 30 fps camera at
-        // every third frame rather than every fourth.
-        let due = last == u64::MAX || now.saturating_sub(last) + 16_000 >= self.shot_every_us;
+        // every third frame rather than every fourth; never more than a quarter of the
+        // stream's own period, so a fast stream of a faster camera is not sent every frame.
+        let tolerance = 16_000.min(self.shot_every_us / 4);
+        let due = last == u64::MAX || now.saturating_sub(last) + tolerance >= self.shot_every_us;
         if due {
             self.last_shot_us.store(now, Ordering::Relaxed);
         }
@@ -354,6 +356,20 @@ mod tests {
         drop(viewer);
         assert_eq!(live.viewers(), 0);
         assert!(!live.wants_frame(ms(1000)));
+    }
+
+    #[test]
+    fn a_fast_stream_of_a_fast_camera_takes_every_other_frame() {
+        // 100 fps camera (10 ms), 50 fps stream (20 ms): half a 30 fps frame of tolerance
+        // (16 ms) would let every frame through; a quarter of the stream's period keeps
+        // every other one.
+        let live = Live::new(50.0);
+        let _viewer = live.viewer();
+        let us = Duration::from_micros;
+        let taken = (0..12u64)
+            .filter(|&i| live.wants_frame(us(i * 10_000)))
+            .count();
+        assert_eq!(taken, 6);
     }
 
     #[test]

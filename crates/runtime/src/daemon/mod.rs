@@ -556,11 +556,11 @@ fn detector_thread(
             Take::Closed => break,
         }
         let t = link.clock.now();
-        if !lock(&link.shared.control).accept_frame(frame.width, frame.height, frame.data.len()) {
-            continue;
-        }
         let (region, prediction) = {
             let mut control = lock(&link.shared.control);
+            if !control.accept_frame(frame.width, frame.height, frame.data.len()) {
+                continue;
+            }
             control.frame_taken(t);
             let prediction = link.live.and_then(|_| control.prediction(t));
             (control.region(t, frame.width, frame.height), prediction)
