@@ -73,8 +73,8 @@ const RING: usize = 16;
 
 /// Most blobs that go on to the grey-level tests in one frame (they pass the size and shape
 /// tests first): the filters' time budget. Past it (a dot lattice: thousands of round blobs)
-/// only the largest are tested, in their frame order. eval-dev's frames have at most a few
-/// hundred, at most 729 (docs/detector.md, "Worst case").
+/// only the largest are tested, in their frame order. eval-dev's frames need at most 729
+/// (docs/detector.md, "Worst case").
 pub const MAX_GREY_TESTS: usize = 1024;
 
 /// The candidate filter; holds precomputed bounds.
