@@ -4,7 +4,7 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::{follower, run, stderr, stdout};
@@ -115,9 +115,8 @@ fn count_stops_early() {
 /// A stand-in for rpicam-vid: YUV420 frames of the asked size (rows padded to 64), Y of
 /// frame k at (x, y) = (k + x + y) % 256, every 10 ms, until killed.
 fn fake_rpicam(dir: &Path) -> PathBuf {
-    use std::os::unix::fs::PermissionsExt;
     let path = dir.join("fake-rpicam-vid");
-    fs::write(
+    install_executable(
         &path,
         r#"#!/usr/bin/env python3
 import sys, time
@@ -138,10 +137,24 @@ try:
 except BrokenPipeError:
     pass
 "#,
-    )
-    .unwrap();
-    fs::set_permissions(&path, fs::Permissions::from_mode(0o755)).unwrap();
+    );
     path
+}
+
+/// Writes `contents` to `path` as an executable without ever holding `path` open for writing
+/// in this process: a child forked by a test on another thread while it is open would inherit
+/// the write descriptor, and exec'ing the script would fail with ETXTBSY. The text goes to a
+/// side file and `install`, a child process of its own, writes the executable.
+fn install_executable(path: &Path, contents: &str) {
+    let source = path.with_extension("txt");
+    fs::write(&source, contents).unwrap();
+    let status = Command::new("install")
+        .args(["-m", "0755"])
+        .arg(&source)
+        .arg(path)
+        .status()
+        .unwrap();
+    assert!(status.success(), "install {} failed", path.display());
 }
 
 fn small_capture_config(dir: &Path) -> PathBuf {

@@ -50,11 +50,26 @@ sys.exit(3)
 
 /// Writes the stand-in into `dir` and returns its path.
 pub fn fake_rpicam(dir: &Path) -> PathBuf {
-    use std::os::unix::fs::PermissionsExt;
     let path = dir.join("fake-rpicam-vid");
-    std::fs::write(&path, SCRIPT).expect("write the script");
-    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    install_executable(&path, SCRIPT);
     path
+}
+
+/// Writes `contents` to `path` as an executable without ever holding `path` open for writing
+/// in this process. Tests run in parallel threads, and a child forked by another thread
+/// between our `open` and `close` would inherit the write descriptor; exec'ing the script then
+/// fails with ETXTBSY ("Text file busy"). So the text goes to a side file, and `install`, a
+/// child process of its own, writes the executable.
+pub fn install_executable(path: &Path, contents: &str) {
+    let source = path.with_extension("txt");
+    std::fs::write(&source, contents).expect("write the script's text");
+    let status = std::process::Command::new("install")
+        .args(["-m", "0755"])
+        .arg(&source)
+        .arg(path)
+        .status()
+        .expect("run install");
+    assert!(status.success(), "install {} failed", path.display());
 }
 
 /// The Y value the stand-in writes at (x, y) of frame k.
