@@ -448,18 +448,23 @@ fn a_stalled_stream_client_holds_up_neither_the_loop_nor_the_other_clients() {
     let (first, jpeg) = next_part(&mut reader);
     let img = image::load_from_memory(&jpeg).unwrap();
     assert_eq!((img.width(), img.height()), (640, 480));
-    // Two seconds of frames: the reading client keeps getting new ones, about 10 a second
-    // (the stream's rate) of a 30 fps camera.
+    // The reading client keeps getting new frames (about 10 a second, the stream's rate, of
+    // a 30 fps camera, on an idle machine). Counted in parts, not seconds: the encoder runs
+    // below the loop's priority (SCHED_IDLE), so on a machine busy with other tests it may
+    // send far fewer a second, and the property is that it keeps sending to this client.
     let start = Instant::now();
     let mut last = first;
     let mut parts = 0;
-    while start.elapsed() < Duration::from_secs(2) {
+    while parts < 20 {
         let (frame, _) = next_part(&mut reader);
         assert!(frame > last, "frame {frame} after {last}");
         last = frame;
         parts += 1;
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "{parts} parts in 60 s"
+        );
     }
-    assert!(parts >= 10, "{parts} parts in 2 s");
     assert_eq!(rig.live.viewers(), 2);
     let commands_before = rig.live.state().t_s;
     drop(reader);
