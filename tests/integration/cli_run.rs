@@ -107,10 +107,21 @@ fn signalled(signals: &[&str]) -> (Duration, Vec<Rec>, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn follower run");
-    // Let it drive (the marker is 1.6 m ahead at the start).
-    std::thread::sleep(Duration::from_millis(1500));
-    let moving = read_log(&log_path);
-    assert!(moving.iter().any(|r| r.left > 0.3), "{moving:?}");
+    // Let it drive (the marker is 1.6 m ahead at the start): at least 1.5 s (the first
+    // report's interval is checked against it), and until the log shows it moving, however
+    // slowly a loaded machine starts the debug build.
+    let started = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let moving = read_log(&log_path);
+        if started.elapsed() >= Duration::from_millis(1500) && moving.iter().any(|r| r.left > 0.3) {
+            break;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "never moved: {moving:?}"
+        );
+    }
     let mut signalled = Instant::now();
     for (i, signal) in signals.iter().enumerate() {
         if i > 0 {

@@ -5,7 +5,7 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::{follower, stderr};
 
@@ -83,11 +83,19 @@ fn run_dry_run_web_logs_its_address_asks_for_the_token_and_stop_holds() {
     for key in ["found", "distance_m", "bearing_deg", "left", "right"] {
         assert!(v.get(key).is_some(), "{key}: {body}");
     }
-    // Driving (the recording starts 1.6 m away), then STOP: only stops from then on.
-    std::thread::sleep(Duration::from_millis(1500));
-    assert!(duties(&log).iter().any(|&(l, _)| l > 0.1));
+    // Driving (the recording starts 1.6 m away), then STOP: only stops from then on. Waits
+    // are polls with deadlines, not fixed sleeps, so a loaded machine only makes them longer.
+    let start = Instant::now();
+    while !duties(&log).iter().any(|&(l, _)| l > 0.1) {
+        assert!(start.elapsed() < Duration::from_secs(30), "never moved");
+        std::thread::sleep(Duration::from_millis(50));
+    }
     assert_eq!(request(addr, "POST", "/api/stop", None).0, 200);
-    std::thread::sleep(Duration::from_millis(300));
+    let asked = Instant::now();
+    while duties(&log).last() != Some(&(0.0, 0.0)) {
+        assert!(asked.elapsed() < Duration::from_secs(10), "never stopped");
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let n = duties(&log).len();
     std::thread::sleep(Duration::from_millis(700));
     let held = duties(&log);
