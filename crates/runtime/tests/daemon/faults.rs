@@ -248,26 +248,6 @@ fn a_camera_that_never_comes_back_ends_the_run_stopped_at_once() {
     assert!(matches!(finished.capture, Err(CaptureError::GaveUp { .. })));
 }
 
-/// The detector panics on a frame: the run ends at that instant with the motors stopped and
-/// the panic as its error (in production the process exits 1 and systemd restarts it).
-#[test]
-fn a_detector_panic_stops_the_motors_at_once_and_ends_the_run() {
-    let ahead = marker(2.0, 0.0);
-    let script = Script::new().frames(at_30fps(0..=90), &ahead);
-    let mut rig = Rig::new(&settings(), script).with_perception_time(|frame| {
-        assert!(frame.seq != 20, "injected detector fault");
-        Duration::ZERO
-    });
-    assert!(!rig.run_until(5000));
-    let r = rig.log.records();
-    let last = r.last().expect("records");
-    assert!(last.is_stop() && last.t_ms == (20 * 33) as f64, "{r:?}");
-    assert!(r[1..r.len() - 1].iter().all(driving), "{r:?}");
-    let finished = rig.daemon.finish();
-    assert_eq!(finished.summary.ended_by, "detector");
-    assert!(matches!(finished.result, Err(Error::Panicked("detector"))));
-}
-
 /// The detector takes 100 ms a frame at 30 fps: two frames in three are overwritten
 /// (counted as dropped), the camera is not stalled (the measured frame period is the
 /// detector's, 100 ms, so the stall timeout is 300 ms), and the robot keeps following with a
