@@ -14,11 +14,6 @@ use follower_runtime::Error;
 
 use crate::support::*;
 
-/// A frame every 33 ms: the times of frames `k` (about 30 fps).
-fn at_30fps(k: std::ops::RangeInclusive<u64>) -> impl Iterator<Item = u64> {
-    k.map(|k| k * 33)
-}
-
 /// The detector panics on a frame: the run ends at that instant with the motors stopped and
 /// the panic as its error (in production the process exits 1 and systemd restarts it).
 #[test]

@@ -23,11 +23,6 @@ use follower_scene::GrayImage;
 
 use crate::support::*;
 
-/// A frame every 33 ms: the times of frames `k` (about 30 fps).
-fn at_30fps(k: std::ops::RangeInclusive<u64>) -> impl Iterator<Item = u64> {
-    k.map(|k| k * 33)
-}
-
 /// The first control tick strictly after `t_ms`.
 fn tick_after(t_ms: u64) -> u64 {
     (t_ms / PERIOD_MS + 1) * PERIOD_MS

@@ -205,3 +205,8 @@ pub fn turning_right(r: &MotorRecord, duty: f64) -> bool {
 pub fn driving(r: &MotorRecord) -> bool {
     r.left > 0.3 && r.right > 0.3
 }
+
+/// A frame every 33 ms: the times of frames `k` (about 30 fps).
+pub fn at_30fps(k: std::ops::RangeInclusive<u64>) -> impl Iterator<Item = u64> {
+    k.map(|k| k * 33)
+}
