@@ -21,8 +21,15 @@
 //!   robot's own turn causes (`bearing_rate - w_robot`).
 //! - Turn in place: with the bearing beyond `turn_in_place_deg`, no forward speed.
 //! - Too close: under `min_distance_m`, stop (no turn either).
-//! - Lost: no target, stop; after `search_after_s` without one, turn slowly in the direction
-//!   the target was last seen, for at most `search_max_s`, then stop for good.
+//! - Blind: never faster than lets the robot stop before `min_distance_m` of where the
+//!   target was last seen, counting the path driven since (so a target that stopped the
+//!   moment it was hidden is never run into, whatever the prediction said).
+//! - Coast: when the tracker gives the target up (`tracking.lost_timeout_s` without a
+//!   sighting), keep following it on its last motion (dead reckoning) until `coast_s` after
+//!   the last sighting, under the blind rule; a 1 s occlusion of a walking target then costs
+//!   no stop and no gap to close.
+//! - Lost: no target (and the coast over), stop; `search_after_s` later, turn slowly in the
+//!   direction the target was last seen, for at most `search_max_s`, then stop for good.
 //!
 //! ```
 //! use std::time::Duration;
@@ -97,16 +104,19 @@ pub struct RobotModel {
     pub lag_s: f64,
     /// Acceleration limit per wheel (the motor ramp), m/s².
     pub max_accel_m_s2: f64,
+    /// Braking limit per wheel (the motor ramp where a wheel slows down), m/s².
+    pub max_decel_m_s2: f64,
 }
 
 impl Default for RobotModel {
-    /// The motor crate's defaults: 0.5 m/s, 0.15 m, 0.1 s, 3 m/s².
+    /// The motor crate's defaults: 0.5 m/s, 0.15 m, 0.1 s, 3 m/s² up and 6 m/s² down.
     fn default() -> Self {
         Self {
             max_speed_m_s: 0.5,
             wheel_base_m: 0.15,
             lag_s: 0.1,
             max_accel_m_s2: 3.0,
+            max_decel_m_s2: 6.0,
         }
     }
 }
@@ -124,6 +134,7 @@ impl RobotModel {
             ("motors.wheel_base_m", self.wheel_base_m, 1e-3, 100.0),
             ("motors.lag_s", self.lag_s, 0.0, 2.0),
             ("motors.max_accel_m_s2", self.max_accel_m_s2, 1e-3, 100.0),
+            ("motors.max_decel_m_s2", self.max_decel_m_s2, 1e-3, 100.0),
         ]
         .into_iter()
         .filter_map(|(key, v, lo, hi)| check_range(key, v, lo, hi))
@@ -132,13 +143,22 @@ impl RobotModel {
 
     /// The highest speed towards a target `gap_m` metres beyond the stopping point from
     /// which the robot still stops in time: the lag's run-on `v lag` plus the braking
-    /// distance `v² / (2 a)` equal to the gap (0 for no gap).
+    /// distance `v² / (2 a)` (`a` the braking limit) equal to the gap (0 for no gap).
     pub fn stopping_speed(&self, gap_m: f64) -> f64 {
         if gap_m <= 0.0 {
             return 0.0;
         }
-        let (a, lag) = (self.max_accel_m_s2, self.lag_s);
+        let (a, lag) = (self.max_decel_m_s2, self.lag_s);
         a * ((lag * lag + 2.0 * gap_m / a).sqrt() - lag)
+    }
+
+    /// [`RobotModel::stopping_speed`] for wheels that still turn at `wheel_m_s` (faster than
+    /// the command while they lag behind a slow-down): their run-on `wheel lag` leaves the
+    /// rest of the gap for braking the command, `c² / (2 a)`.
+    pub fn stopping_speed_from(&self, gap_m: f64, wheel_m_s: f64) -> f64 {
+        let rest = gap_m - self.lag_s * wheel_m_s.max(0.0);
+        let braking = (2.0 * self.max_decel_m_s2 * rest.max(0.0)).sqrt();
+        self.stopping_speed(gap_m).min(braking)
     }
 }
 
@@ -172,6 +192,11 @@ pub struct ControlConfig {
     /// Weight of the target-motion feed-forward (1 = the target's estimated speed and turn,
     /// 0 = none: feedback alone).
     pub feed_forward: f64,
+    /// Longest drive without a sighting, seconds from the last one: once the tracker has
+    /// given the target up, the robot keeps following its last motion until then (never
+    /// closer than `min_distance_m` to where it was last seen), and stops after (0 = stop as
+    /// soon as the tracker gives it up).
+    pub coast_s: f64,
 }
 
 impl Default for ControlConfig {
@@ -200,6 +225,7 @@ impl Default for ControlConfig {
             close_behaviour: CloseBehaviour::BackAway,
             back_away_max_m_s: 0.15,
             feed_forward: 1.0,
+            coast_s: 1.5,
         }
     }
 }
@@ -261,6 +287,7 @@ impl ControlConfig {
                 10.0,
             ),
             ("control.feed_forward", self.feed_forward, 0.0, 2.0),
+            ("control.coast_s", self.coast_s, 0.0, 60.0),
         ]));
         issues
     }
@@ -280,6 +307,9 @@ pub enum Mode {
     TurnInPlace,
     /// Closer than the minimum distance: stopped.
     TooClose,
+    /// The tracker has given the target up: following its last motion, blind, for at most
+    /// `coast_s` after the last sighting.
+    Coast,
     /// No target: stopped.
     Lost,
     /// No target for a while: turning slowly to find it.
@@ -293,6 +323,7 @@ impl Mode {
             Mode::Follow => "follow",
             Mode::TurnInPlace => "turn_in_place",
             Mode::TooClose => "too_close",
+            Mode::Coast => "coast",
             Mode::Lost => "lost",
             Mode::Search => "search",
         }
@@ -310,24 +341,31 @@ pub struct Target {
     pub distance_rate_m_s: f64,
     /// Rate of change of the bearing, degrees/s.
     pub bearing_rate_deg_s: f64,
+    /// How long ago the marker was last seen, seconds (the tracker's prediction covers the
+    /// time since; 0 = seen in the frame of this instant).
+    pub since_seen_s: f64,
 }
 
 impl Target {
-    /// A target whose distance and bearing are not changing.
+    /// A target whose distance and bearing are not changing, seen just now.
     pub fn still(distance_m: f64, bearing_deg: f64) -> Self {
         Self {
             distance_m,
             bearing_deg,
             distance_rate_m_s: 0.0,
             bearing_rate_deg_s: 0.0,
+            since_seen_s: 0.0,
         }
     }
 
-    fn is_finite(&self) -> bool {
+    fn is_valid(&self) -> bool {
         self.distance_m.is_finite()
             && self.bearing_deg.is_finite()
             && self.distance_rate_m_s.is_finite()
             && self.bearing_rate_deg_s.is_finite()
+            && self.since_seen_s.is_finite()
+            && self.since_seen_s >= 0.0
+            && self.distance_m > 0.0
     }
 }
 
@@ -393,6 +431,58 @@ struct Motion {
     estimate: (f64, f64),
 }
 
+/// A target seen at most this long ago is fresh, seconds: the tracker's estimate is acted on
+/// as it is. An older one (two or more frames missed at 15 fps) is coasted on by the
+/// controller's own dead reckoning, which, unlike the tracker's constant range rate, follows
+/// the robot's own changing speed.
+pub const FRESH_S: f64 = 0.15;
+
+/// Time constant of the average of the target's speed that coasting carries on, seconds.
+pub const RECKON_SPEED_S: f64 = 0.5;
+
+/// The last sighting of the target, for the blind rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sighting {
+    /// When it was seen.
+    at: Duration,
+    /// Its distance then, metres.
+    distance_m: f64,
+    /// The robot's forward path since, metres.
+    travel_m: f64,
+}
+
+/// The target as dead reckoning carries it on once the tracker has given it up: its last
+/// estimate, moved on by its own last motion and the robot's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Reckoned {
+    /// Distance, metres, and bearing, radians (positive right).
+    distance_m: f64,
+    bearing_rad: f64,
+    /// The target's own speed along the line of sight, m/s, as last estimated (it is given
+    /// no turn of its own: the robot drives straight while coasting).
+    speed_m_s: f64,
+}
+
+impl Reckoned {
+    /// The target after `dt` seconds of its own motion and the robot's (`v` m/s forward,
+    /// `w` rad/s, positive left: a left turn moves the bearing right).
+    fn advance(&mut self, dt: f64, v: f64, w: f64) {
+        self.distance_m += (self.speed_m_s - v * self.bearing_rad.cos()) * dt;
+        self.bearing_rad += w * dt;
+    }
+
+    /// As the control law takes a target in.
+    fn target(&self, v: f64, w: f64, since_seen_s: f64) -> Target {
+        Target {
+            distance_m: self.distance_m,
+            bearing_deg: self.bearing_rad.to_degrees(),
+            distance_rate_m_s: self.speed_m_s - v * self.bearing_rad.cos(),
+            bearing_rate_deg_s: w.to_degrees(),
+            since_seen_s,
+        }
+    }
+}
+
 /// Moves `from` towards `to` by at most `step`.
 fn towards(from: f64, to: f64, step: f64) -> f64 {
     from + (to - from).clamp(-step, step)
@@ -400,11 +490,20 @@ fn towards(from: f64, to: f64, step: f64) -> f64 {
 
 impl Motion {
     /// Advances the model by `dt` under the last request: the ramp moves the command towards
-    /// it at the acceleration limit (a wheel's limit, so the turn rate's is `2 a / base`),
-    /// and the wheels follow the command through the first-order lag.
+    /// it at the acceleration limit, or the braking limit where it slows down (a wheel's
+    /// limit, so the turn rate's is `2 a / base`), and the wheels follow the command through
+    /// the first-order lag.
     fn advance(&mut self, dt: f64, robot: &RobotModel) {
-        let dv = robot.max_accel_m_s2 * dt;
-        let dw = 2.0 * dv / robot.wheel_base_m;
+        let limit = |from: f64, to: f64| {
+            let slowing = to.abs() <= from.abs() || to * from < 0.0;
+            if slowing {
+                robot.max_decel_m_s2 * dt
+            } else {
+                robot.max_accel_m_s2 * dt
+            }
+        };
+        let dv = limit(self.command.0, self.request.0);
+        let dw = 2.0 * limit(self.command.1, self.request.1) / robot.wheel_base_m;
         self.command = (
             towards(self.command.0, self.request.0, dv),
             towards(self.command.1, self.request.1, dw),
@@ -432,6 +531,8 @@ pub struct Controller {
     last_t: Option<Duration>,
     lost_since: Option<Duration>,
     last_bearing_sign: f64,
+    sighting: Option<Sighting>,
+    reckoned: Option<Reckoned>,
 }
 
 impl Controller {
@@ -453,6 +554,8 @@ impl Controller {
             last_t: None,
             lost_since: None,
             last_bearing_sign: 1.0,
+            sighting: None,
+            reckoned: None,
         })
     }
 
@@ -483,38 +586,117 @@ impl Controller {
     /// Velocities for this cycle.
     pub fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let c = self.config;
-        let robot = self.robot;
         let dt = self
             .last_t
             .map_or(0.0, |last| input.t.saturating_sub(last).as_secs_f64());
         self.last_t = Some(input.t);
-        self.motion.advance(dt, &robot);
-        let Some(target) = input.target.filter(|t| t.is_finite() && t.distance_m > 0.0) else {
-            self.distance.reset();
-            self.heading.reset();
-            let since = *self.lost_since.get_or_insert(input.t);
-            let lost_s = input.t.saturating_sub(since).as_secs_f64();
-            let searching = c.search_after_s > 0.0
-                && lost_s >= c.search_after_s
-                && lost_s < c.search_after_s + c.search_max_s;
-            if searching {
-                // Turn towards where the target went: bearing right (positive) = turn right
-                // (negative angular).
-                let w = -self.last_bearing_sign * c.search_rad_s;
-                self.motion.request = (0.0, w);
-                return ControlOutput {
-                    linear_m_s: 0.0,
-                    angular_rad_s: w,
-                    mode: Mode::Search,
-                };
-            }
-            return self.stop(Mode::Lost);
-        };
-        self.lost_since = None;
-        let (distance, bearing_deg) = (target.distance_m, target.bearing_deg);
-        if bearing_deg != 0.0 {
-            self.last_bearing_sign = bearing_deg.signum();
+        self.motion.advance(dt, &self.robot);
+        let (v_robot, w_robot) = self.motion.estimate;
+        if let Some(s) = &mut self.sighting {
+            s.travel_m += v_robot.max(0.0) * dt;
         }
+        let target = input.target.filter(Target::is_valid);
+        let fresh = target.filter(|t| t.since_seen_s <= FRESH_S);
+        // Seconds since the last sighting, while a coast on the reckoning is due.
+        let coast_since = self
+            .sighting
+            .map(|s| input.t.saturating_sub(s.at).as_secs_f64())
+            .filter(|&s| fresh.is_none() && self.reckoned.is_some() && s <= c.coast_s);
+        if let Some(target) = fresh {
+            self.lost_since = None;
+            self.note_sighting(&target, input.t);
+            // Reckoned on blind: its speed along the line of sight, averaged over the last
+            // RECKON_SPEED_S (one frame's estimate can be a transient of the chase), and no
+            // turn of its own (the robot drives straight while coasting).
+            let bearing = target.bearing_deg.to_radians();
+            let speed = target.distance_rate_m_s + v_robot * bearing.cos();
+            let alpha = dt / (RECKON_SPEED_S + dt);
+            let speed = self
+                .reckoned
+                .map_or(speed, |r| r.speed_m_s + (speed - r.speed_m_s) * alpha);
+            self.reckoned = Some(Reckoned {
+                distance_m: target.distance_m,
+                bearing_rad: bearing,
+                speed_m_s: speed,
+            });
+            return self.follow(&target, dt);
+        }
+        if let (Some(since), Some(r)) = (coast_since, &mut self.reckoned) {
+            r.advance(dt, v_robot, w_robot);
+            let reckoned = r.target(v_robot, w_robot, since);
+            let out = self.follow(&reckoned, dt);
+            if out.mode != Mode::Follow {
+                return out;
+            }
+            // Forward and straight on only: blind, an estimate that the target came closer
+            // or turned is the least reliable part (a wrong turn would take it out of view
+            // for good; reversing blind is reversing without looking).
+            let v = out.linear_m_s.max(0.0);
+            self.motion.request = (v, 0.0);
+            return ControlOutput {
+                linear_m_s: v,
+                angular_rad_s: 0.0,
+                mode: Mode::Coast,
+            };
+        }
+        if let Some(target) = target {
+            // A prediction of the tracker's, with coasting off (or past it).
+            self.lost_since = None;
+            self.note_sighting(&target, input.t);
+            return self.follow(&target, dt);
+        }
+        self.lost(input.t)
+    }
+
+    /// Records a sighting when `target` comes from a newer one than the last recorded, and
+    /// the side the target is on (where a search turns to).
+    fn note_sighting(&mut self, target: &Target, t: Duration) {
+        if target.bearing_deg != 0.0 {
+            self.last_bearing_sign = target.bearing_deg.signum();
+        }
+        // (`since_seen_s` is finite and not negative here; one too large for a Duration is
+        // a sighting at the start of time.)
+        let ago = Duration::try_from_secs_f64(target.since_seen_s).unwrap_or(Duration::MAX);
+        let at = t.saturating_sub(ago);
+        if self.sighting.is_none_or(|s| at > s.at) {
+            self.sighting = Some(Sighting {
+                at,
+                distance_m: target.distance_m,
+                travel_m: 0.0,
+            });
+        }
+    }
+
+    /// No target, and no coasting: stop, or search after a while.
+    fn lost(&mut self, t: Duration) -> ControlOutput {
+        let c = self.config;
+        self.distance.reset();
+        self.heading.reset();
+        self.reckoned = None;
+        let since = *self.lost_since.get_or_insert(t);
+        let lost_s = t.saturating_sub(since).as_secs_f64();
+        let searching = c.search_after_s > 0.0
+            && lost_s >= c.search_after_s
+            && lost_s < c.search_after_s + c.search_max_s;
+        if searching {
+            // Turn towards where the target went: bearing right (positive) = turn right
+            // (negative angular).
+            let w = -self.last_bearing_sign * c.search_rad_s;
+            self.motion.request = (0.0, w);
+            return ControlOutput {
+                linear_m_s: 0.0,
+                angular_rad_s: w,
+                mode: Mode::Search,
+            };
+        }
+        self.stop(Mode::Lost)
+    }
+
+    /// The law for a target (tracked, predicted or reckoned), `dt` after the last cycle.
+    fn follow(&mut self, target: &Target, dt: f64) -> ControlOutput {
+        let c = self.config;
+        let robot = self.robot;
+        let (distance, bearing_deg) = (target.distance_m, target.bearing_deg);
         if distance < c.min_distance_m {
             self.distance.reset();
             self.heading.reset();
@@ -560,9 +742,18 @@ impl Controller {
             top - feed_forward,
         );
         // Never faster than lets the robot stop at the follow distance should the target
-        // stop now.
+        // stop now, nor than lets it stop short of the minimum distance from where the
+        // target was last seen should it have stopped there (counting the cycle this
+        // command holds for).
         let brake_cap = target_speed.max(0.0) + robot.stopping_speed(e);
-        let v = ((feed_forward + feedback).min(brake_cap) * bearing.cos()).clamp(-reverse, top);
+        let blind_cap = self.sighting.map_or(f64::INFINITY, |s| {
+            let ahead = v_robot.max(0.0) * dt;
+            let gap = s.distance_m - s.travel_m - ahead - c.min_distance_m;
+            robot.stopping_speed_from(gap, v_robot)
+        });
+        let v = ((feed_forward + feedback).min(brake_cap) * bearing.cos())
+            .min(blind_cap)
+            .clamp(-reverse, top);
         self.motion.request = (v, w);
         ControlOutput {
             linear_m_s: v,
@@ -636,6 +827,7 @@ mod tests {
             bearing_deg,
             distance_rate_m_s: rate,
             bearing_rate_deg_s: bearing_rate,
+            since_seen_s: 0.0,
         })
     }
 
@@ -697,7 +889,7 @@ mod tests {
         // v lag + v² / (2 a) is the gap.
         for gap in [0.01, 0.1, 0.5, 2.0] {
             let v = robot.stopping_speed(gap);
-            let run_on = v * robot.lag_s + v * v / (2.0 * robot.max_accel_m_s2);
+            let run_on = v * robot.lag_s + v * v / (2.0 * robot.max_decel_m_s2);
             assert!((run_on - gap).abs() < 1e-12, "{gap}: {v}");
         }
         assert_eq!(robot.stopping_speed(-0.1), 0.0);
@@ -706,6 +898,7 @@ mod tests {
         // 0.3 m (0.5 m/s).
         let robot = RobotModel {
             max_accel_m_s2: 0.5,
+            max_decel_m_s2: 0.5,
             ..*fast_robot().robot()
         };
         let mut c = Controller::with_robot(*fast_robot().config(), robot).unwrap();
@@ -767,7 +960,12 @@ mod tests {
 
     #[test]
     fn turn_in_place_too_close_lost_and_search() {
-        let mut c = controller();
+        // No coasting: lost the moment the tracker gives the target up.
+        let mut c = Controller::new(ControlConfig {
+            coast_s: 0.0,
+            ..ControlConfig::default()
+        })
+        .unwrap();
         let o = c.update(&at(0, Some(Target::still(2.0, -40.0))));
         assert_eq!(o.mode, Mode::TurnInPlace);
         assert_eq!(o.linear_m_s, 0.0);
@@ -812,8 +1010,112 @@ mod tests {
             assert!((0.0..=0.5).contains(&o.linear_m_s), "{o:?}");
             assert!(o.angular_rad_s.abs() <= 2.0 + 1e-12, "{o:?}");
         }
+        // A target that is not finite is no target: coasting on the last one.
         let o = c.update(&at(500, Some(Target::still(f64::NAN, 0.0))));
-        assert_eq!(o.mode, Mode::Lost);
+        assert_eq!(o.mode, Mode::Coast);
+        assert!((0.0..=0.5).contains(&o.linear_m_s) && o.angular_rad_s == 0.0);
+        // Past coast_s after the last sighting (at 150 ms): lost.
+        let o = c.update(&at(1700, None));
+        assert_eq!((o.mode, o.linear_m_s), (Mode::Lost, 0.0));
+    }
+
+    /// Drives the controller's own motion model at 30 Hz from `from_ms` for `ms`, the target
+    /// given by `target` (None: not seen); returns the forward path driven and the outputs.
+    fn drive(
+        c: &mut Controller,
+        from_ms: u64,
+        ms: u64,
+        target: impl Fn(u64) -> Option<Target>,
+    ) -> (f64, Vec<ControlOutput>) {
+        let (mut path, mut outs) = (0.0, Vec::new());
+        let mut t = from_ms;
+        while t < from_ms + ms {
+            let o = c.update(&at(t, target(t)));
+            path += c.motion_estimate().0.max(0.0) * 0.0333;
+            outs.push(o);
+            t += 33;
+        }
+        (path, outs)
+    }
+
+    /// Follows, at 30 Hz from 0 to `ms`, a target straight ahead at `distance_m` that walks
+    /// away at `speed_m_s` (the range grows at that speed less the robot's own); returns the
+    /// time of the next cycle.
+    fn chase(c: &mut Controller, distance_m: f64, speed_m_s: f64, ms: u64) -> u64 {
+        let mut t = 0;
+        while t < ms {
+            let rate = speed_m_s - c.motion_estimate().0;
+            c.update(&at(t, moving(distance_m, 0.0, rate, 0.0)));
+            t += 33;
+        }
+        t
+    }
+
+    #[test]
+    fn coasting_carries_a_walking_target_through_an_occlusion() {
+        // Following a target that walks away at 0.5 m/s at the follow distance: the range
+        // grows at 0.5 m/s less the robot's own speed.
+        let mut c = fast_robot();
+        let t = chase(&mut c, 1.0, 0.5, 3000);
+        assert!((c.motion_estimate().0 - 0.5).abs() < 0.01);
+        // Hidden for 1 s: the robot keeps driving straight on at about the target's speed.
+        let (path, outs) = drive(&mut c, t, 1000, |_| None);
+        assert!(outs
+            .iter()
+            .all(|o| o.mode == Mode::Coast && o.angular_rad_s == 0.0));
+        assert!(outs.iter().all(|o| o.linear_m_s > 0.3), "{outs:?}");
+        // Never closer than the minimum distance (0.4 m) to where it was last seen (1 m
+        // ahead), had it stopped there: at most 0.6 m driven.
+        assert!(path > 0.3 && path <= 0.6, "{path}");
+        // coast_s (1.5 s) after the last sighting: lost, stopped.
+        let (_, outs) = drive(&mut c, t + 1000, 600, |_| None);
+        assert_eq!(outs.last().map(|o| o.mode), Some(Mode::Lost));
+        assert_eq!(outs.last().map(|o| o.linear_m_s), Some(0.0));
+    }
+
+    /// One update of a fresh fast robot with `target`.
+    fn fresh_robot_update(target: Target) -> ControlOutput {
+        fast_robot().update(&at(0, Some(target)))
+    }
+
+    #[test]
+    fn blind_the_robot_stops_short_of_where_the_target_was_last_seen() {
+        // A fast robot at full speed towards a target 1.2 m away that then vanishes: the
+        // reckoned target would keep going, but the robot stops within 1.2 - 0.4 = 0.8 m
+        // (to within what 30 Hz cycles resolve of the ramp and the lag: 1 cm at 1 m/s).
+        let mut c = fast_robot();
+        let t = chase(&mut c, 1.5, 1.0, 2000);
+        c.update(&at(t, moving(1.2, 0.0, 1.0 - c.motion_estimate().0, 0.0)));
+        let (path, outs) = drive(&mut c, t + 33, 1500, |_| None);
+        assert!(path > 0.7 && path <= 0.81, "{path}");
+        assert_eq!(outs.last().map(|o| o.linear_m_s), Some(0.0));
+        // The tracker's own prediction counts as blind too once it is older than FRESH_S.
+        let mut c = fast_robot();
+        c.update(&at(0, Some(Target::still(2.0, 0.0))));
+        let stale = Target {
+            since_seen_s: 0.5,
+            ..Target::still(2.0, 0.0)
+        };
+        let o = c.update(&at(500, Some(stale)));
+        assert_eq!(o.mode, Mode::Coast);
+        // A sighting too long ago for a Duration is no panic: the coast is long over.
+        let ancient = Target {
+            since_seen_s: 1e300,
+            ..Target::still(2.0, 0.0)
+        };
+        let o = fresh_robot_update(ancient);
+        assert_eq!(
+            o.mode,
+            Mode::Follow,
+            "the tracker's own prediction, coast over"
+        );
+        // Coasting never reverses: a target last seen coming closer is stopped for.
+        let mut c = fast_robot();
+        c.update(&at(0, moving(0.9, 0.0, -0.3, 0.0)));
+        let (_, outs) = drive(&mut c, 33, 500, |_| None);
+        assert!(outs
+            .iter()
+            .all(|o| o.linear_m_s >= 0.0 && o.mode == Mode::Coast));
     }
 
     #[test]

@@ -143,9 +143,13 @@ pub struct MotorsConfig {
     /// Ramp limit, duty per second (infinite: no ramp; absent: `max_accel_m_s2 /
     /// max_wheel_speed_m_s`, the robot's acceleration limit as a duty rate).
     pub slew_per_s: Option<f64>,
-    /// The robot's acceleration limit, m/s² per wheel: the default ramp, and the braking the
-    /// control law plans with.
+    /// The robot's acceleration limit, m/s² per wheel: the default ramp, and what the
+    /// control law plans its starts with.
     pub max_accel_m_s2: f64,
+    /// The braking limit, m/s² per wheel: how fast the ramp lets a wheel slow down, and the
+    /// braking the control law plans with (absent: [`BRAKE_OVER_ACCEL`] times
+    /// `max_accel_m_s2`; never below it).
+    pub max_decel_m_s2: Option<f64>,
     /// Motor lag: the time constant of a wheel's first-order speed response to a duty step,
     /// seconds (the control law's model of its own speed).
     pub lag_s: f64,
@@ -178,6 +182,7 @@ impl Default for MotorsConfig {
             max_duty: 1.0,
             slew_per_s: None,
             max_accel_m_s2: DEFAULT_MAX_ACCEL_M_S2,
+            max_decel_m_s2: None,
             lag_s: DEFAULT_LAG_S,
             wheel_base_m: 0.15,
             max_wheel_speed_m_s: 0.5,
@@ -192,6 +197,11 @@ impl Default for MotorsConfig {
 /// default 0.5 m/s wheels, a default ramp of 6 duty per second (stop to full in 5 commands at
 /// 30 Hz instead of one).
 pub const DEFAULT_MAX_ACCEL_M_S2: f64 = 3.0;
+
+/// The default braking limit over the acceleration limit: a wheel may slow down twice as
+/// fast as it speeds up (slowing down is never the less safe way; a safety stop skips the
+/// ramp altogether).
+pub const BRAKE_OVER_ACCEL: f64 = 2.0;
 
 /// The default `lag_s`: a small geared DC motor's speed time constant.
 pub const DEFAULT_LAG_S: f64 = 0.1;
@@ -263,6 +273,25 @@ impl MotorsConfig {
             .min(self.ramp_per_s() * self.max_wheel_speed_m_s)
     }
 
+    /// The braking limit over the acceleration limit (`max_decel_m_s2 / max_accel_m_s2`, or
+    /// [`BRAKE_OVER_ACCEL`]); at least 1.
+    fn brake_ratio(&self) -> f64 {
+        self.max_decel_m_s2
+            .map_or(BRAKE_OVER_ACCEL, |d| d / self.max_accel_m_s2)
+            .max(1.0)
+    }
+
+    /// The ramp where a wheel slows down, duty per second: the ramp times the braking ratio.
+    pub fn brake_per_s(&self) -> f64 {
+        self.ramp_per_s() * self.brake_ratio()
+    }
+
+    /// The braking the robot can follow, m/s²: [`MotorsConfig::accel_m_s2`] times the
+    /// braking ratio.
+    pub fn decel_m_s2(&self) -> f64 {
+        self.accel_m_s2() * self.brake_ratio()
+    }
+
     /// Every problem in the table (empty when valid), checked against the Pi model's PWM
     /// rules (`auto`: the Pi 2/3/4 rules, which are the stricter).
     pub fn validate(&self) -> Vec<ConfigIssue> {
@@ -305,6 +334,14 @@ impl MotorsConfig {
                 "max_accel_m_s2",
                 "must be a number of m/s² above 0 and at most 100",
             );
+        }
+        if let Some(d) = self.max_decel_m_s2 {
+            if !(finite_positive(d) && d <= 100.0 && d >= self.max_accel_m_s2) {
+                bad(
+                    "max_decel_m_s2",
+                    "must be a number of m/s² at least max_accel_m_s2 and at most 100 (omit it for twice max_accel_m_s2)",
+                );
+            }
         }
         if !(self.lag_s.is_finite() && (0.0..=2.0).contains(&self.lag_s)) {
             bad("lag_s", "must be a number of seconds in 0..=2");
@@ -358,7 +395,7 @@ impl MotorsConfig {
                     timeout: Duration::from_millis(self.timeout_ms),
                     tick: Duration::from_millis(self.tick_ms),
                     shaping: ShapingConfig {
-                        slew: SlewLimiter::new(self.ramp_per_s()),
+                        slew: SlewLimiter::with_brake(self.ramp_per_s(), self.brake_per_s()),
                         range,
                         reversal_dwell: Duration::from_millis(self.reversal_dwell_ms),
                     },
@@ -397,14 +434,20 @@ mod tests {
         assert_eq!(setup.guard.timeout, Duration::from_millis(250));
         assert!(setup.warnings().is_empty());
         // The default ramp is the acceleration limit over the top wheel speed: 3 / 0.5.
-        assert_eq!(setup.guard.shaping.slew, SlewLimiter::new(6.0));
-        assert_eq!(c.accel_m_s2(), 3.0);
+        // Braking is twice as fast.
+        assert_eq!(setup.guard.shaping.slew, SlewLimiter::with_brake(6.0, 12.0));
+        assert_eq!((c.accel_m_s2(), c.decel_m_s2()), (3.0, 6.0));
+        let hard = MotorsConfig {
+            max_decel_m_s2: Some(9.0),
+            ..MotorsConfig::default()
+        };
+        assert_eq!((hard.brake_per_s(), hard.decel_m_s2()), (18.0, 9.0));
         // A slower explicit ramp is the acceleration the robot can follow: 2 * 0.5 m/s.
         let slow = MotorsConfig {
             slew_per_s: Some(2.0),
             ..MotorsConfig::default()
         };
-        assert_eq!(slow.accel_m_s2(), 1.0);
+        assert_eq!((slow.accel_m_s2(), slow.decel_m_s2()), (1.0, 2.0));
     }
 
     #[test]
@@ -443,6 +486,7 @@ mod tests {
             min_duty: -0.1,
             slew_per_s: Some(0.0),
             max_accel_m_s2: 0.0,
+            max_decel_m_s2: Some(f64::INFINITY),
             lag_s: f64::NAN,
             wheel_base_m: -1.0,
             pwm_frequency_hz: 0.0,
@@ -459,6 +503,7 @@ mod tests {
                 "motors.min_duty: must be at least 0 and below max_duty",
                 "motors.slew_per_s: must be a positive number of duty per second, or inf for no ramp (omit it for max_accel_m_s2 / max_wheel_speed_m_s)",
                 "motors.max_accel_m_s2: must be a number of m/s² above 0 and at most 100",
+                "motors.max_decel_m_s2: must be a number of m/s² at least max_accel_m_s2 and at most 100 (omit it for twice max_accel_m_s2)",
                 "motors.lag_s: must be a number of seconds in 0..=2",
                 "motors.wheel_base_m: must be a positive number of metres",
                 "motors.right.in2_pin: required by the TB6612FNG",
@@ -497,6 +542,7 @@ mod tests {
             min_duty: 0.25,
             max_duty: 0.9,
             slew_per_s: Some(3.0),
+            max_decel_m_s2: Some(4.5),
             wheel_base_m: 0.2,
             max_wheel_speed_m_s: 0.5,
             left: pins(None, 12, Some(13)),
@@ -511,7 +557,8 @@ mod tests {
         assert_eq!(s.guard.tick, Duration::from_millis(5));
         assert_eq!(s.guard.shaping.reversal_dwell, Duration::from_millis(40));
         assert_eq!(s.guard.shaping.range, DutyRange::new(0.25, 0.9).unwrap());
-        assert_eq!(s.guard.shaping.slew, SlewLimiter::new(3.0));
+        // Braking at 4.5 m/s² over the default 3 m/s²: 1.5 times the ramp.
+        assert_eq!(s.guard.shaping.slew, SlewLimiter::with_brake(3.0, 4.5));
         assert_eq!(s.mixer, Mixer::new(0.2, 0.5).unwrap());
         let plan = s.plan.unwrap();
         assert_eq!(plan.board(), Board::Drv8833);

@@ -4,8 +4,9 @@
 //!
 //! - [`Mixer`]: (linear m/s, angular rad/s) -> left/right duty, saturated so the turn ratio
 //!   (and so the path's curvature) is kept;
-//! - [`SlewLimiter`]: at most `rate` duty per second of change, along a straight line in
-//!   (left, right) space so a ramp does not bend the path either;
+//! - [`SlewLimiter`]: at most `rate` duty per second of change (a faster `brake` rate where
+//!   a wheel slows down), along a straight line in (left, right) space so a ramp does not
+//!   bend the path either;
 //! - [`DutyRange`]: deadband compensation (the minimum duty that moves a wheel) and the
 //!   maximum duty, as one affine map of 0..1 onto `min..max`;
 //! - [`Shaper`]: the stateful pipeline that [`crate::safety::MotorGuard`] runs: slew limit,
@@ -62,39 +63,95 @@ impl Mixer {
     }
 }
 
-/// Rate limit on duty changes, in duty units per second (1.0 = from stop to full in 1 s).
+/// Rate limit on duty changes, in duty units per second (1.0 = from stop to full in 1 s):
+/// one rate for a wheel speeding up, another (at least as fast) for a wheel slowing down
+/// towards zero or reversing (which passes zero first).
+///
+/// ```
+/// use std::time::Duration;
+/// use follower_motor::shaping::SlewLimiter;
+/// let ramp = SlewLimiter::with_brake(1.0, 2.0);
+/// let tick = Duration::from_millis(100);
+/// // Speeding up: 0.1 per 100 ms.
+/// assert_eq!(ramp.step((0.5, 0.5), (1.0, 1.0), tick), (0.6, 0.6));
+/// // Slowing down: 0.2 per 100 ms.
+/// assert_eq!(ramp.step((0.5, 0.5), (0.0, 0.0), tick), (0.3, 0.3));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SlewLimiter {
     rate_per_s: f64,
+    brake_per_s: f64,
+}
+
+/// A rate, with NaN or one not positive taken as unlimited.
+fn rate_or_unlimited(rate_per_s: f64) -> f64 {
+    if rate_per_s > 0.0 {
+        rate_per_s
+    } else {
+        f64::INFINITY
+    }
 }
 
 impl SlewLimiter {
-    /// A limiter allowing `rate_per_s` duty per second; `f64::INFINITY` means unlimited.
-    /// A rate that is NaN or not positive is treated as unlimited too (the config layer
-    /// rejects those before they get here).
+    /// A limiter allowing `rate_per_s` duty per second either way; `f64::INFINITY` means
+    /// unlimited. A rate that is NaN or not positive is treated as unlimited too (the config
+    /// layer rejects those before they get here).
     pub fn new(rate_per_s: f64) -> Self {
-        let rate_per_s = if rate_per_s > 0.0 {
-            rate_per_s
+        Self::with_brake(rate_per_s, rate_per_s)
+    }
+
+    /// A limiter allowing `rate_per_s` duty per second where a wheel speeds up, and
+    /// `brake_per_s` (never below `rate_per_s`) where it slows down towards zero or reverses.
+    pub fn with_brake(rate_per_s: f64, brake_per_s: f64) -> Self {
+        let rate_per_s = rate_or_unlimited(rate_per_s);
+        Self {
+            rate_per_s,
+            brake_per_s: rate_or_unlimited(brake_per_s).max(rate_per_s),
+        }
+    }
+
+    /// The rate for a wheel speeding up, duty per second.
+    pub fn rate_per_s(&self) -> f64 {
+        self.rate_per_s
+    }
+
+    /// The rate for a wheel slowing down, duty per second.
+    pub fn brake_per_s(&self) -> f64 {
+        self.brake_per_s
+    }
+
+    /// The rate that applies to one wheel going from `from` to `to`: braking while it slows
+    /// down, or reverses (which passes through zero first, where the next step starts).
+    fn rate_for(&self, from: f64, to: f64) -> f64 {
+        let slowing = to.abs() <= from.abs() || to * from < 0.0;
+        if slowing {
+            self.brake_per_s
         } else {
-            f64::INFINITY
-        };
-        Self { rate_per_s }
+            self.rate_per_s
+        }
     }
 
     /// The next value after `dt` going from `current` toward `target`. The step is along the
     /// straight line from `current` to `target`, limited so that neither side moves more
-    /// than `rate * dt`: both sides arrive together.
+    /// than its rate times `dt`: both sides arrive together.
     pub fn step(&self, current: (f64, f64), target: (f64, f64), dt: Duration) -> (f64, f64) {
         if self.rate_per_s.is_infinite() {
             return target;
         }
-        let max_step = self.rate_per_s * dt.as_secs_f64();
+        let dt = dt.as_secs_f64();
         let (dl, dr) = (target.0 - current.0, target.1 - current.1);
-        let needed = dl.abs().max(dr.abs());
-        if needed <= max_step {
+        // The fraction of the way each side may go this step; the smaller one binds.
+        let fraction = |d: f64, from: f64, to: f64| {
+            if d == 0.0 {
+                f64::INFINITY
+            } else {
+                self.rate_for(from, to) * dt / d.abs()
+            }
+        };
+        let k = fraction(dl, current.0, target.0).min(fraction(dr, current.1, target.1));
+        if k >= 1.0 {
             return target;
         }
-        let k = max_step / needed;
         (current.0 + dl * k, current.1 + dr * k)
     }
 }
@@ -348,6 +405,26 @@ mod tests {
         assert_eq!((c.left(), c.right()), (-1.0, -1.0));
         // A clamp would have given (0.6, 1.0) and turned tighter than asked.
         assert!(c.left() != 0.6);
+    }
+
+    #[test]
+    fn braking_is_faster_and_each_side_keeps_its_own_rate() {
+        let ramp = SlewLimiter::with_brake(1.0, 2.0);
+        let tick = Duration::from_millis(100);
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        // A reversal brakes towards zero at the braking rate.
+        assert!(close(ramp.step((0.5, 0.5), (-0.5, -0.5), tick), (0.3, 0.3)));
+        // From zero it is a start: the acceleration rate.
+        assert!(close(
+            ramp.step((0.0, 0.0), (-0.5, -0.5), tick),
+            (-0.1, -0.1)
+        ));
+        // Left slows (0.2 of 0.3 allowed), right speeds up (0.1 of 0.3): the slower side
+        // binds, and both go a third of the way, along the straight line.
+        assert!(close(ramp.step((0.5, 0.2), (0.2, 0.5), tick), (0.4, 0.3)));
+        // A braking rate below the acceleration rate is raised to it.
+        assert_eq!(SlewLimiter::with_brake(2.0, 1.0).brake_per_s(), 2.0);
     }
 
     #[test]

@@ -132,13 +132,14 @@ pub fn observation(seen: &Seen, t: Duration) -> Observation {
 }
 
 /// The control law's model of the robot from `[motors]`: the top wheel speed, the wheel
-/// base, the lag, and the acceleration the ramp lets it reach.
+/// base, the lag, and the acceleration and braking the ramp lets it reach.
 pub fn robot_model(motors: &follower_motor::config::MotorsConfig) -> RobotModel {
     RobotModel {
         max_speed_m_s: motors.max_wheel_speed_m_s,
         wheel_base_m: motors.wheel_base_m,
         lag_s: motors.lag_s,
         max_accel_m_s2: motors.accel_m_s2(),
+        max_decel_m_s2: motors.decel_m_s2(),
     }
 }
 
@@ -215,6 +216,7 @@ impl Guidance {
                 bearing_deg: e.bearing_deg,
                 distance_rate_m_s: e.distance_rate_m_s,
                 bearing_rate_deg_s: e.bearing_rate_deg_s,
+                since_seen_s: e.since_seen.as_secs_f64(),
             }),
         });
         // Mixing fails only on a non-finite velocity, which the controller never gives:

@@ -27,6 +27,8 @@ type JobResult = (usize, usize, Result<Run, CliError>);
 /// One robot's run of one scenario.
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotRun {
+    /// The scenario's name.
+    pub scenario: String,
     /// The robot's index.
     pub robot: usize,
     /// Its top speed, m/s.
@@ -37,6 +39,8 @@ pub struct RobotRun {
     pub deadband: f64,
     /// Its wheel gains.
     pub wheel_gain: [f64; 2],
+    /// Its wheel base, metres.
+    pub wheel_base_m: f64,
     /// Its frame rate.
     pub fps: f64,
     /// Its straight-line top speed over the scenario's walker's (its slower wheel's speed
@@ -128,11 +132,13 @@ fn robot_run(robot: &DrawnRobot, scenario: &Scenario, run: &Run, follow: f64) ->
     let r4 = |x: f64| follower_core::stats::round(x, 4).unwrap_or(x);
     let straight = population::straight_top_speed(&p);
     RobotRun {
+        scenario: scenario.name.clone(),
         robot: robot.index,
         top_speed_m_s: r4(p.max_wheel_speed_m_s),
         lag_s: r4(p.time_constant_s),
         deadband: r4(p.deadband_duty),
         wheel_gain: p.wheel_gain.map(r4),
+        wheel_base_m: r4(p.wheel_base_m),
         fps: r4(robot.fps),
         speed_reserve: Some(population::speed_reserve(scenario, straight))
             .filter(|r| r.is_finite())

@@ -68,6 +68,7 @@ pub(super) fn control(s: &mut Section<'_>) -> (ControlConfig, f64) {
     }
     s.set("back_away_max_m_s", &mut c.back_away_max_m_s);
     s.set("feed_forward", &mut c.feed_forward);
+    s.set("coast_s", &mut c.coast_s);
     let rate = s
         .checked(
             "rate_hz",

@@ -23,6 +23,7 @@ pub(super) fn read(s: &mut Section<'_>) -> MotorsConfig {
     s.set("max_duty", &mut c.max_duty);
     s.set("slew_per_s", &mut c.slew_per_s);
     s.set("max_accel_m_s2", &mut c.max_accel_m_s2);
+    s.set("max_decel_m_s2", &mut c.max_decel_m_s2);
     s.set("lag_s", &mut c.lag_s);
     s.set("wheel_base_m", &mut c.wheel_base_m);
     s.set("max_wheel_speed_m_s", &mut c.max_wheel_speed_m_s);

@@ -24,6 +24,7 @@
 //! The production loop (a tokio task, `super::Daemon::run`) and the simulated-time driver
 //! ([`super::stepped::Stepper`]) both drive this; neither reads a clock here.
 
+use std::cell::RefCell;
 use std::time::Duration;
 
 use follower_control::{Outcome, Region};
@@ -44,12 +45,32 @@ pub const LATENCY_WINDOW: usize = 1 << 16;
 /// [`follower_core::stats::summarize`], like every other timing report, and describe the
 /// recent behaviour of a long run; the worst case of the whole run is kept apart, so a
 /// stall early in a long run still shows in `latency_max_us`.
-#[derive(Clone, Debug, Default)]
+///
+/// The ring and the summary's scratch copy are allocated and written through once, at
+/// [`Latencies::new`] (2 x 512 KiB), so the process's memory is flat from the first sample
+/// on: a soak that sees it grow sees a leak, not the window filling.
+#[derive(Clone, Debug)]
 pub struct Latencies {
-    recent: Vec<f64>,
+    ring: Box<[f64]>,
+    /// Samples in the ring (at most its length).
+    filled: usize,
+    /// The summary's sort buffer, as long as the ring.
+    scratch: RefCell<Box<[f64]>>,
     count: u64,
     max: Option<f64>,
     last: Option<f64>,
+}
+
+/// A buffer of `n` samples, every page of it written (a zeroed allocation would stay
+/// unmapped until used, and the memory would grow as the window fills).
+fn touched(n: usize) -> Box<[f64]> {
+    std::iter::repeat_n(f64::NAN, n).collect()
+}
+
+impl Default for Latencies {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// The summary of [`Latencies`], microseconds.
@@ -68,19 +89,25 @@ pub struct LatencySummary {
 }
 
 impl Latencies {
-    /// No samples; the window is allocated as it fills (at most [`LATENCY_WINDOW`]).
+    /// No samples; the window of [`LATENCY_WINDOW`] samples and its scratch copy allocated
+    /// and touched.
     pub fn new() -> Self {
-        Self::default()
+        Self {
+            ring: touched(LATENCY_WINDOW),
+            filled: 0,
+            scratch: RefCell::new(touched(LATENCY_WINDOW)),
+            count: 0,
+            max: None,
+            last: None,
+        }
     }
 
     /// Records one latency, microseconds.
     pub fn record(&mut self, us: f64) {
-        if self.recent.len() < LATENCY_WINDOW {
-            self.recent.push(us);
-        } else {
-            // The oldest sample's place in the ring.
-            self.recent[(self.count % LATENCY_WINDOW as u64) as usize] = us;
-        }
+        // The next place in the ring: the oldest sample's once it is full.
+        let at = (self.count % self.ring.len() as u64) as usize;
+        self.ring[at] = us;
+        self.filled = (self.filled + 1).min(self.ring.len());
         self.count += 1;
         self.max = Some(self.max.map_or(us, |m| m.max(us)));
         self.last = Some(us);
@@ -93,7 +120,7 @@ impl Latencies {
 
     /// Forgets every sample (the window keeps its memory for the next ones).
     pub fn clear(&mut self) {
-        self.recent.clear();
+        self.filled = 0;
         self.count = 0;
         self.max = None;
     }
@@ -103,10 +130,13 @@ impl Latencies {
         self.count
     }
 
-    /// The summary; `None` before the first sample.
+    /// The summary; `None` before the first sample. Sorts a copy of the window in the
+    /// scratch buffer: no allocation.
     pub fn summary(&self) -> Option<LatencySummary> {
-        let mut window = self.recent.clone();
-        let s = stats::summarize(&mut window)?;
+        let mut scratch = self.scratch.borrow_mut();
+        let window = scratch.get_mut(..self.filled)?;
+        window.copy_from_slice(self.ring.get(..self.filled)?);
+        let s = stats::summarize(window)?;
         Some(LatencySummary {
             median_us: s.median,
             p99_us: s.p99,
@@ -650,12 +680,17 @@ mod tests {
     #[test]
     fn the_latency_window_is_bounded_and_the_maximum_covers_the_whole_run() {
         let mut l = Latencies::new();
+        // The whole window is in place from the start (allocated and written through).
+        assert_eq!(
+            (l.ring.len(), l.scratch.borrow().len(), l.filled),
+            (LATENCY_WINDOW, LATENCY_WINDOW, 0)
+        );
         assert!(l.summary().is_none());
         l.record(1e6); // an early stall
         for i in 0..(2 * LATENCY_WINDOW) {
             l.record((i % 100) as f64);
         }
-        assert_eq!(l.recent.len(), LATENCY_WINDOW);
+        assert_eq!(l.filled, LATENCY_WINDOW);
         let s = l.summary().unwrap();
         assert_eq!(s.count, 2 * LATENCY_WINDOW as u64 + 1);
         assert_eq!(

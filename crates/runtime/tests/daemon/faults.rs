@@ -118,11 +118,12 @@ fn truncated_and_wrong_size_frames_stop_the_motors_as_a_stall_and_are_counted() 
 }
 
 /// A camera delivering garbage (noise of the right size) is alive: what it shows has no
-/// marker, so this is a lost marker, not a camera fault. The robot coasts on the tracker's
-/// predictions for the lost timeout (0.4 s) after the last detection, not less, and then
-/// stops; nothing in the garbage is taken for the marker.
+/// marker, so this is a lost marker, not a camera fault. The robot coasts (on the tracker's
+/// predictions for the lost timeout, then on the control law's dead reckoning) up to
+/// `control.coast_s` (1.5 s) after the last detection, not less, and then stops; nothing in
+/// the garbage is taken for the marker.
 #[test]
-fn garbage_frames_are_a_lost_marker_coasting_up_to_the_lost_timeout() {
+fn garbage_frames_are_a_lost_marker_coasting_up_to_the_coast_time() {
     let ahead = marker(2.0, 0.0);
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let noise = Arc::new(GrayImage {
@@ -145,10 +146,11 @@ fn garbage_frames_are_a_lost_marker_coasting_up_to_the_lost_timeout() {
     let mut rig = Rig::new(&s, script);
     assert!(!rig.run_until(5000));
     let stop = stop_after(&rig, 100.0);
-    let lost = Duration::from_secs_f64(s.tracking.lost_timeout_s).as_millis() as u64;
-    // The tracker's estimate holds up to 0.4 s after the detection at 990 ms (1390 ms), so
-    // the first tick without one is the first after it.
-    assert_eq!(stop.t_ms, tick_after(LAST_MS + lost - 1) as f64);
+    let coast = Duration::from_secs_f64(s.control.coast_s.max(s.tracking.lost_timeout_s));
+    let coast = coast.as_millis() as u64;
+    // The coast lasts up to 1.5 s after the detection at 990 ms (2490 ms), so the first
+    // tick without it is the first after it.
+    assert_eq!(stop.t_ms, tick_after(LAST_MS + coast - 1) as f64);
     assert!(
         stop.t_ms - LAST_MS as f64 > CAMERA_FAULT_STOP_MS,
         "no camera stop"

@@ -42,7 +42,9 @@ fn first_drive(rig: &Rig, from_ms: f64) -> Option<f64> {
 #[test]
 fn a_weak_phantom_never_moves_the_robot_and_a_weak_marker_drives_on_its_confirming_frame() {
     let mut s = settings();
-    // No search turn in this run: lost is a stop.
+    // No coast and no search turn in this run: lost (after the tracker's lost timeout) is a
+    // stop, and what is seen is when the tracker's track drives again.
+    s.control.coast_s = 0.0;
     s.control.search_after_s = 30.0;
     let seen = marker(2.0, 0.0);
     let phantom = marker(2.9, -20.0);
@@ -129,6 +131,9 @@ fn a_weak_phantom_never_moves_the_robot_and_a_weak_marker_drives_on_its_confirmi
 #[test]
 fn a_confident_marker_back_after_a_1_s_occlusion_drives_on_its_first_frame() {
     let mut s = settings();
+    // No coast (the robot would drive through the occlusion) and no search: the robot
+    // stands once the tracker gives the marker up, and what is seen is when it drives again.
+    s.control.coast_s = 0.0;
     s.control.search_after_s = 30.0;
     let seen = marker(2.0, 0.0);
     s.tracking.start_confidence = confidence(&s, &seen);
