@@ -119,7 +119,9 @@ impl<'a> GrayView<'a> {
         if !(x >= 0.0 && y >= 0.0) {
             return None;
         }
-        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        // Truncation is the floor here (both are at least 0), and it is one instruction
+        // where `floor` is a libm call (x86_64 without SSE4.1): the same result, cheaper.
+        let (x0, y0) = (x as usize, y as usize);
         if x0 + 1 >= self.width || y0 + 1 >= self.height {
             // Allow the last row/column exactly.
             if x0 < self.width && y0 < self.height && x.fract() == 0.0 && y.fract() == 0.0 {

@@ -55,7 +55,8 @@ pub fn summarize(samples: &mut [f64]) -> Option<Summary> {
     if samples.is_empty() {
         return None;
     }
-    samples.sort_by(f64::total_cmp);
+    // Unstable: no allocation, and the same order (`total_cmp` ties are identical bits).
+    samples.sort_unstable_by(f64::total_cmp);
     let n = samples.len();
     let median = if n % 2 == 1 {
         samples[n / 2]

@@ -77,6 +77,12 @@ const RING: usize = 16;
 /// (docs/detector.md, "Worst case").
 pub const MAX_GREY_TESTS: usize = 1024;
 
+/// Most candidates one frame hands on (recognition's work grows with the square of their
+/// number): past it only the largest blobs that passed the grey-level tests are kept, and
+/// only they are refined. eval-dev's frames have at most 176 (docs/detector.md, "Worst
+/// case"), so none of them reaches it.
+pub const MAX_CANDIDATES: usize = 256;
+
 /// The candidate filter; holds precomputed bounds.
 #[derive(Clone, Debug)]
 pub struct CandidateFilter {
@@ -87,7 +93,16 @@ pub struct CandidateFilter {
     shaped: Vec<(u32, (f64, f64, f64))>,
     /// How many blobs passed them in the last frame (before [`MAX_GREY_TESTS`]).
     shaped_count: usize,
+    /// The blobs of the frame that passed the grey-level tests too: index, ellipse, (ink,
+    /// paper).
+    levelled: Vec<Levelled>,
+    /// How many did in the last frame (before [`MAX_CANDIDATES`]).
+    levelled_count: usize,
 }
+
+/// A blob that passed the size, shape and grey-level tests: its index, its moment ellipse,
+/// and its (ink, paper) levels.
+type Levelled = (u32, (f64, f64, f64), (f64, f64));
 
 impl CandidateFilter {
     /// A filter for `cfg`.
@@ -102,6 +117,8 @@ impl CandidateFilter {
             dirs,
             shaped: Vec::new(),
             shaped_count: 0,
+            levelled: Vec::new(),
+            levelled_count: 0,
         }
     }
 
@@ -145,20 +162,32 @@ impl CandidateFilter {
             self.shaped.push((i as u32, shape));
         }
         self.shaped_count = self.shaped.len();
-        if self.shaped.len() > MAX_GREY_TESTS {
-            // Keep the largest, then test them in frame order as below the cap.
-            self.shaped.select_nth_unstable_by(MAX_GREY_TESTS, |x, y| {
-                blobs[y.0 as usize].area.cmp(&blobs[x.0 as usize].area)
-            });
-            self.shaped.truncate(MAX_GREY_TESTS);
-            self.shaped.sort_unstable_by_key(|x| x.0);
-        }
+        // Past the cap, the largest are tested, in frame order as below it.
+        keep_largest(&mut self.shaped, MAX_GREY_TESTS, blobs, |x| x.0);
+        self.levelled.clear();
         for &(i, shape) in &self.shaped {
             let b = &blobs[i as usize];
-            if let Some(c) = self.grey_tests(img, b, shape, global_threshold) {
+            if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
+                self.levelled.push((i, shape, levels));
+            }
+        }
+        self.levelled_count = self.levelled.len();
+        // Past the cap, only the largest are refined and handed on, in their frame order
+        // (refining every blob that passed the grey tests, up to MAX_GREY_TESTS, first:
+        // this alone took the worst lattice frame of the hard set, neg-lattice-hex-69, from
+        // 46.8 M to 37.0 M instructions, callgrind).
+        keep_largest(&mut self.levelled, MAX_CANDIDATES, blobs, |x| x.0);
+        for &(i, shape, levels) in &self.levelled {
+            if let Some(c) = candidate(img, &blobs[i as usize], shape, levels) {
                 out.push(c);
             }
         }
+    }
+
+    /// Blobs of the last frame that passed the grey-level tests (before the cap of
+    /// [`MAX_CANDIDATES`]).
+    pub fn levelled_count(&self) -> usize {
+        self.levelled_count
     }
 
     /// Blobs of the last frame that passed the size and shape tests (before the cap of
@@ -269,36 +298,47 @@ impl CandidateFilter {
         }
         Some((ink, paper))
     }
+}
 
-    /// Black-circle and white-surround tests; the candidate keeps the blob's moments (the
-    /// recogniser refines only the circles of the hypotheses it verifies).
-    fn grey_tests(
-        &self,
-        img: &GrayView<'_>,
-        b: &Blob,
-        (a, bb, angle): (f64, f64, f64),
-        global_threshold: Option<u8>,
-    ) -> Option<Candidate> {
-        let c = b.centroid();
-        let (ink, paper) = self.levels(img, c, (a, bb, angle), global_threshold)?;
-        if a <= EAGER_REFINE_SEMI_AXIS {
-            // Small blobs lose most to the opening and the tile threshold, and cost little to
-            // re-measure: refine them now, so the pair tests see their true shape.
-            return refine(img, c, (a, bb, angle), (ink, paper), WINDOW_SCALE);
-        }
-        Some(Candidate {
-            center: c,
-            cov: b.covariance(),
-            area: b.area as f64,
-            major: 2.0 * a,
-            minor: 2.0 * bb,
-            angle,
-            ink,
-            paper,
-            darkness: b.area as f64 * (paper - ink),
-            refined: false,
-        })
+/// Keeps the `cap` entries of `items` whose blobs (`index` into `blobs`) are the largest,
+/// in their frame order (by index); no change at or below the cap.
+fn keep_largest<T>(items: &mut Vec<T>, cap: usize, blobs: &[Blob], index: impl Fn(&T) -> u32) {
+    if items.len() <= cap {
+        return;
     }
+    let area = |x: &T| blobs[index(x) as usize].area;
+    items.select_nth_unstable_by(cap, |x, y| area(y).cmp(&area(x)));
+    items.truncate(cap);
+    items.sort_unstable_by_key(|x| index(x));
+}
+
+/// The candidate of a blob that passed the black-circle and white-surround tests with
+/// `(ink, paper)`: it keeps the blob's moments (the recogniser refines only the circles of the
+/// hypotheses it verifies), except a small one, refined now.
+fn candidate(
+    img: &GrayView<'_>,
+    b: &Blob,
+    (a, bb, angle): (f64, f64, f64),
+    (ink, paper): (f64, f64),
+) -> Option<Candidate> {
+    let c = b.centroid();
+    if a <= EAGER_REFINE_SEMI_AXIS {
+        // Small blobs lose most to the opening and the tile threshold, and cost little to
+        // re-measure: refine them now, so the pair tests see their true shape.
+        return refine(img, c, (a, bb, angle), (ink, paper), WINDOW_SCALE);
+    }
+    Some(Candidate {
+        center: c,
+        cov: b.covariance(),
+        area: b.area as f64,
+        major: 2.0 * a,
+        minor: 2.0 * bb,
+        angle,
+        ink,
+        paper,
+        darkness: b.area as f64 * (paper - ink),
+        refined: false,
+    })
 }
 
 /// Re-measures a circle around `c` on the grey levels: darkness-weighted centroid, darkness
@@ -333,10 +373,38 @@ pub fn refine(
     // and the moments of a large ellipse as well as every pixel would, at a fraction of the
     // cost (the window of a 100 px circle holds 20 000 pixels).
     let step = ((b / 8.0).floor() as usize).clamp(1, 8);
+    // The window's span on a row, for `dy`: the roots of the quadratic in `dx` that the
+    // window test below is, widened by a pixel (so every pixel that passes the exact test
+    // is inside it whatever the rounding; the test still decides). Scanning only the span
+    // instead of the bounding box skips a fifth of a circle's box and more of a tilted
+    // ellipse's: the same pixels in the same order, so the same sums to the bit.
+    let qa = cs * cs * inv_a2 + sn * sn * inv_b2;
+    let qb = 2.0 * cs * sn * (inv_a2 - inv_b2);
+    let qc = sn * sn * inv_a2 + cs * cs * inv_b2;
     for y in (y0..=y1).step_by(step) {
         let row = img.row(y);
         let dy = y as f64 - c[1];
-        for (x, &p) in row.iter().enumerate().take(x1 + 1).skip(x0).step_by(step) {
+        let (b1, c1) = (qb * dy, qc * dy * dy - 1.0);
+        let half = (b1 * b1 - 4.0 * qa * c1).max(0.0).sqrt() / (2.0 * qa);
+        let mid_dx = -b1 / (2.0 * qa);
+        let (lo, hi) = (c[0] + mid_dx - half - 1.0, c[0] + mid_dx + half + 1.0);
+        // The first column of the step grid from x0 at or after `lo`, and the last at or
+        // before `hi`, within x0..=x1.
+        let first = if lo > x0 as f64 {
+            x0 + ((lo - x0 as f64) / step as f64).ceil() as usize * step
+        } else {
+            x0
+        };
+        let last = if hi < x1 as f64 {
+            hi.max(0.0) as usize
+        } else {
+            x1
+        };
+        let Some(span) = row.get(first..=last.min(x1)) else {
+            continue;
+        };
+        for (k, &p) in span.iter().step_by(step).enumerate() {
+            let x = first + k * step;
             let dx = x as f64 - c[0];
             let (s, t) = (dx * cs + dy * sn, -dx * sn + dy * cs);
             if s * s * inv_a2 + t * t * inv_b2 > 1.0 {

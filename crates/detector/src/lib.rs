@@ -66,10 +66,10 @@ pub const MAX_SIDE: usize = 16384;
 
 /// Most candidates recognition considers in one frame: past it (a dot lattice, a perforated
 /// panel: thousands of dark round blobs) only the largest are kept, since recognition's work
-/// grows with the square of their number. eval-dev's frames have at most 176
-/// (docs/detector.md, "Worst case"); with [`recognize::MAX_HYPOTHESES`] this bounds a
-/// frame's time.
-pub const MAX_CANDIDATES: usize = 256;
+/// grows with the square of their number (the filter keeps them before refining, the Hough
+/// backend's after). eval-dev's frames have at most 176 (docs/detector.md, "Worst case");
+/// with [`recognize::MAX_HYPOTHESES`] this bounds a frame's time.
+pub use filter::MAX_CANDIDATES;
 
 /// Counts from the last frame, for diagnostics and benchmarks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -177,7 +177,10 @@ impl Detector {
                 self.stats.hough = self.hough.stats();
             }
         }
-        self.stats.candidates = self.candidates.len();
+        self.stats.candidates = match self.config.backend {
+            Backend::ConnectedComponents => self.filter.levelled_count(),
+            Backend::Hough => self.candidates.len(),
+        };
         if self.candidates.len() > MAX_CANDIDATES {
             // The time budget: recognition's work grows with the square of the candidates.
             // Keep the largest (recognition tries them first, largest first, anyway).

@@ -377,6 +377,14 @@ fn take_predicted(
         if det_a <= 0.0 {
             return None;
         }
+        // A candidate within `tol` marker units of a prediction is within `tol` times the
+        // map's Frobenius norm (at least its operator norm) pixels of it on either axis:
+        // with a margin against rounding, a test of two subtractions that skips nearly every
+        // candidate of a crowded frame before the exact one.
+        let a = map.a;
+        let frobenius =
+            (a[0][0] * a[0][0] + a[0][1] * a[0][1] + a[1][0] * a[1][0] + a[1][1] * a[1][1]).sqrt();
+        let reach = tol * frobenius * 1.01 + 1.0;
         for role in Role::ALL {
             if h.circles[role.index()].is_some() {
                 continue;
@@ -385,10 +393,14 @@ fn take_predicted(
             let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_a;
             let mut pick: Option<(f64, u32)> = None;
             for (m, cm) in cands.iter().enumerate() {
+                let d = sub(cm.center, pred);
+                if d[0].abs() > reach || d[1].abs() > reach {
+                    continue;
+                }
                 if h.taken.contains(&Some(m as u32)) {
                     continue;
                 }
-                let e = norm(mul2(&inv, sub(cm.center, pred)));
+                let e = norm(mul2(&inv, d));
                 if e > tol {
                     continue;
                 }
