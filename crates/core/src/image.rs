@@ -116,25 +116,42 @@ impl<'a> GrayView<'a> {
     /// coordinates), or `None` outside the image.
     #[inline]
     pub fn sample(&self, x: f64, y: f64) -> Option<f64> {
+        // The interior, where the pixel at (floor x, floor y) has a right and a lower
+        // neighbour: `floor(x) + 1 < width` is `x < width - 1` for x >= 0, so the test is
+        // made on the floats, before any conversion (a NaN fails it too). The detector calls
+        // this ten thousand times on a crowded frame: this order takes a fifth fewer
+        // instructions than converting first (callgrind on the hard set's slow frames,
+        // docs/detector.md "Worst case"); the value is the same to the bit.
+        // Lengths and coordinates go through i64, whose conversions to and from f64 are one
+        // instruction each on x86_64 (usize's take six); a slice is never longer than
+        // i64::MAX bytes, so no length changes.
+        let (x_end, y_end) = (
+            self.width.saturating_sub(1) as i64 as f64,
+            self.height.saturating_sub(1) as i64 as f64,
+        );
+        if x >= 0.0 && y >= 0.0 && x < x_end && y < y_end {
+            // Truncation is the floor here (both are at least 0), and it is one instruction
+            // where `floor` is a libm call (x86_64 without SSE4.1).
+            let (xi, yi) = (x as i64, y as i64);
+            let (fx, fy) = (x - xi as f64, y - yi as f64);
+            let (x0, y0) = (xi as usize, yi as usize);
+            let i = y0 * self.stride + x0;
+            let j = i + self.stride;
+            let (p00, p01) = (self.data[i], self.data[i + 1]);
+            let (p10, p11) = (self.data[j], self.data[j + 1]);
+            let a = f64::from(p00) * (1.0 - fx) + f64::from(p01) * fx;
+            let b = f64::from(p10) * (1.0 - fx) + f64::from(p11) * fx;
+            return Some(a * (1.0 - fy) + b * fy);
+        }
         if !(x >= 0.0 && y >= 0.0) {
             return None;
         }
-        // Truncation is the floor here (both are at least 0), and it is one instruction
-        // where `floor` is a libm call (x86_64 without SSE4.1): the same result, cheaper.
+        // The last row or column: only exactly on a pixel.
         let (x0, y0) = (x as usize, y as usize);
-        if x0 + 1 >= self.width || y0 + 1 >= self.height {
-            // Allow the last row/column exactly.
-            if x0 < self.width && y0 < self.height && x.fract() == 0.0 && y.fract() == 0.0 {
-                return Some(f64::from(self.get(x0, y0)));
-            }
-            return None;
+        if x0 < self.width && y0 < self.height && x.fract() == 0.0 && y.fract() == 0.0 {
+            return Some(f64::from(self.get(x0, y0)));
         }
-        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-        let r0 = self.row(y0);
-        let r1 = self.row(y0 + 1);
-        let a = f64::from(r0[x0]) * (1.0 - fx) + f64::from(r0[x0 + 1]) * fx;
-        let b = f64::from(r1[x0]) * (1.0 - fx) + f64::from(r1[x0 + 1]) * fx;
-        Some(a * (1.0 - fy) + b * fy)
+        None
     }
 }
 
@@ -168,5 +185,71 @@ mod tests {
         assert_eq!(img.sample(1.5, 0.0), None);
         assert_eq!(img.sample(-0.1, 0.0), None);
         assert_eq!(img.sample(f64::NAN, 0.0), None);
+    }
+
+    /// The sampler as it was written first (floor, checked conversions, rows sliced), kept
+    /// as the reference the faster one must equal to the bit.
+    fn reference_sample(img: &GrayView<'_>, x: f64, y: f64) -> Option<f64> {
+        if !(x >= 0.0 && y >= 0.0) {
+            return None;
+        }
+        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        // (`x0 + 1` overflowed for a coordinate past usize::MAX, 1e300 say: the first
+        // version panicked there, the reference says "outside".)
+        if x0.saturating_add(1) >= img.width || y0.saturating_add(1) >= img.height {
+            if x0 < img.width && y0 < img.height && x.fract() == 0.0 && y.fract() == 0.0 {
+                return Some(f64::from(img.get(x0, y0)));
+            }
+            return None;
+        }
+        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+        let (r0, r1) = (img.row(y0), img.row(y0 + 1));
+        let a = f64::from(r0[x0]) * (1.0 - fx) + f64::from(r0[x0 + 1]) * fx;
+        let b = f64::from(r1[x0]) * (1.0 - fx) + f64::from(r1[x0 + 1]) * fx;
+        Some(a * (1.0 - fy) + b * fy)
+    }
+
+    #[test]
+    fn sampling_equals_the_reference_to_the_bit() {
+        // A fixed-seed walk over strided images of several sizes, with coordinates inside,
+        // on the last row and column, exactly on pixels, just outside, and not finite.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (w, h, stride) in [(1, 1, 1), (2, 2, 2), (7, 5, 9), (64, 48, 64), (33, 1, 40)] {
+            let px: Vec<u8> = (0..stride * h).map(|_| next() as u8).collect();
+            let img = GrayView::with_stride(&px, w, h, stride).unwrap();
+            let specials = [
+                0.0,
+                -0.0,
+                -1e-9,
+                f64::NAN,
+                f64::INFINITY,
+                -f64::INFINITY,
+                1e300,
+            ];
+            for k in 0..20_000 {
+                let coord = |r: u64, n: usize| -> f64 {
+                    match r % 8 {
+                        0 => specials[(r >> 8) as usize % specials.len()],
+                        1 => (r >> 8) as f64 % n as f64, // on a pixel
+                        2 => n as f64 - 1.0,             // the last one
+                        3 => n as f64 - 1.0 + ((r >> 8) % 100) as f64 * 1e-3,
+                        _ => ((r >> 11) as f64 / (1u64 << 53) as f64) * (n as f64 + 1.0) - 0.5,
+                    }
+                };
+                let (x, y) = (coord(next(), w), coord(next(), h));
+                let (got, want) = (img.sample(x, y), reference_sample(&img, x, y));
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{w}x{h}/{stride} at ({x}, {y}), draw {k}"
+                );
+            }
+        }
     }
 }
