@@ -96,7 +96,7 @@ pub struct CandidateFilter {
     /// The blobs of the frame that passed the grey-level tests too: index, ellipse, (ink,
     /// paper).
     levelled: Vec<Levelled>,
-    /// How many did in the last frame (before [`MAX_CANDIDATES`]).
+    /// How many did in the last frame (at most [`MAX_CANDIDATES`]).
     levelled_count: usize,
 }
 
@@ -162,21 +162,43 @@ impl CandidateFilter {
             self.shaped.push((i as u32, shape));
         }
         self.shaped_count = self.shaped.len();
-        // Past the cap, the largest are tested, in frame order as below it.
-        keep_largest(&mut self.shaped, MAX_GREY_TESTS, blobs, |x| x.0);
         self.levelled.clear();
-        for &(i, shape) in &self.shaped {
-            let b = &blobs[i as usize];
-            if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
-                self.levelled.push((i, shape, levels));
+        if self.shaped.len() <= MAX_CANDIDATES {
+            // Every frame of eval-dev but the crowded: all tested, in frame order.
+            for &(i, shape) in &self.shaped {
+                let b = &blobs[i as usize];
+                if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
+                    self.levelled.push((i, shape, levels));
+                }
             }
+        } else {
+            // A crowd: what is handed on is the MAX_CANDIDATES largest blobs that pass the
+            // grey-level tests (largest first, ties in frame order), among the MAX_GREY_TESTS
+            // largest that passed the size and shape tests. Testing the largest first and
+            // stopping once MAX_CANDIDATES have passed finds those without testing the rest
+            // (on a lattice, half the blobs or more): the same set as testing all and keeping
+            // the largest, in less time. Blobs of equal area (a lattice's dots) are taken in
+            // a scattered order (a multiplicative hash of their index), not in frame order:
+            // kept in frame order, the cap would keep one band of the frame whole and drop the
+            // rest, and a phantom at the band's edge would lose the crowd of candidates round
+            // it that `recognize` refuses it by (on the hard set, one lattice frame did so).
+            let area = |x: &(u32, (f64, f64, f64))| blobs[x.0 as usize].area;
+            let scatter = |x: &(u32, (f64, f64, f64))| x.0.wrapping_mul(0x9e37_79b1);
+            self.shaped
+                .sort_unstable_by(|x, y| area(y).cmp(&area(x)).then(scatter(x).cmp(&scatter(y))));
+            for &(i, shape) in self.shaped.iter().take(MAX_GREY_TESTS) {
+                let b = &blobs[i as usize];
+                if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
+                    self.levelled.push((i, shape, levels));
+                    if self.levelled.len() == MAX_CANDIDATES {
+                        break;
+                    }
+                }
+            }
+            // Back to frame order, as below the caps.
+            self.levelled.sort_unstable_by_key(|x| x.0);
         }
         self.levelled_count = self.levelled.len();
-        // Past the cap, only the largest are refined and handed on, in their frame order
-        // (refining every blob that passed the grey tests, up to MAX_GREY_TESTS, first:
-        // this alone took the worst lattice frame of the hard set, neg-lattice-hex-69, from
-        // 46.8 M to 37.0 M instructions, callgrind).
-        keep_largest(&mut self.levelled, MAX_CANDIDATES, blobs, |x| x.0);
         for &(i, shape, levels) in &self.levelled {
             if let Some(c) = candidate(img, &blobs[i as usize], shape, levels) {
                 out.push(c);
@@ -184,8 +206,8 @@ impl CandidateFilter {
         }
     }
 
-    /// Blobs of the last frame that passed the grey-level tests (before the cap of
-    /// [`MAX_CANDIDATES`]).
+    /// Blobs of the last frame that passed the grey-level tests (at most [`MAX_CANDIDATES`]:
+    /// a crowded frame's tests stop there).
     pub fn levelled_count(&self) -> usize {
         self.levelled_count
     }
@@ -300,18 +322,6 @@ impl CandidateFilter {
     }
 }
 
-/// Keeps the `cap` entries of `items` whose blobs (`index` into `blobs`) are the largest,
-/// in their frame order (by index); no change at or below the cap.
-fn keep_largest<T>(items: &mut Vec<T>, cap: usize, blobs: &[Blob], index: impl Fn(&T) -> u32) {
-    if items.len() <= cap {
-        return;
-    }
-    let area = |x: &T| blobs[index(x) as usize].area;
-    items.select_nth_unstable_by(cap, |x, y| area(y).cmp(&area(x)));
-    items.truncate(cap);
-    items.sort_unstable_by_key(|x| index(x));
-}
-
 /// The candidate of a blob that passed the black-circle and white-surround tests with
 /// `(ink, paper)`: it keeps the blob's moments (the recogniser refines only the circles of the
 /// hypotheses it verifies), except a small one, refined now.
@@ -341,6 +351,45 @@ fn candidate(
     })
 }
 
+/// The sums [`refine`] accumulates over its window: darkness-weighted (`sw`, the weight
+/// `(paper - pixel) / contrast` clamped at 0, and its first moments) and, over the pixels
+/// darker than the midpoint, the count and the first and second moments.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sums {
+    paper: f64,
+    inv_contrast: f64,
+    mid: f64,
+    sw: f64,
+    swx: f64,
+    swy: f64,
+    n: f64,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    syy: f64,
+    sxy: f64,
+}
+
+impl Sums {
+    /// Adds the pixel of level `p` at (`dx`, `dy`) from the window's centre.
+    #[inline(always)]
+    fn add(&mut self, dx: f64, dy: f64, p: u8) {
+        let i = f64::from(p);
+        let wgt = ((self.paper - i) * self.inv_contrast).max(0.0);
+        self.sw += wgt;
+        self.swx += wgt * dx;
+        self.swy += wgt * dy;
+        if i < self.mid {
+            self.n += 1.0;
+            self.sx += dx;
+            self.sy += dy;
+            self.sxx += dx * dx;
+            self.syy += dy * dy;
+            self.sxy += dx * dy;
+        }
+    }
+}
+
 /// Re-measures a circle around `c` on the grey levels: darkness-weighted centroid, darkness
 /// mass, and the ellipse of the pixels darker than the midpoint of `ink` and
 /// `paper`, within an elliptical
@@ -365,10 +414,12 @@ pub fn refine(
     let x1 = ((c[0] + ext).ceil() as usize).min(img.width().saturating_sub(1));
     let y1 = ((c[1] + ext).ceil() as usize).min(img.height().saturating_sub(1));
     let (inv_a2, inv_b2) = (1.0 / (wa * wa), 1.0 / (wb * wb));
-    let inv_contrast = 1.0 / contrast;
-    let mid = ink + 0.5 * contrast;
-    let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
-    let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut sums = Sums {
+        paper,
+        inv_contrast: 1.0 / contrast,
+        mid: ink + 0.5 * contrast,
+        ..Sums::default()
+    };
     // Large circles are sampled on a coarser grid: a few hundred samples fix the centroid
     // and the moments of a large ellipse as well as every pixel would, at a fraction of the
     // cost (the window of a 100 px circle holds 20 000 pixels).
@@ -403,28 +454,54 @@ pub fn refine(
         let Some(span) = row.get(first..=last.min(x1)) else {
             continue;
         };
-        for (k, &p) in span.iter().step_by(step).enumerate() {
-            let x = first + k * step;
-            let dx = x as f64 - c[0];
+        // The pixels a whole pixel inside both roots pass the window test whatever the
+        // rounding (the quadratic is at most -qa there, where rounding moves it by 1e-15):
+        // they are summed without it. Those outside are tested. The same pixels in the same
+        // order as testing every one, so the same sums to the bit; a third fewer
+        // instructions for the refinement of a crowded frame's candidates (callgrind).
+        let points = span.len().div_ceil(step);
+        let grid = |x: f64| (x - first as f64) / step as f64;
+        let inner_lo = grid(lo + 2.0).ceil().clamp(0.0, points as f64) as usize;
+        let inner_hi =
+            (grid(hi - 2.0).floor() + 1.0).clamp(inner_lo as f64, points as f64) as usize;
+        let at = |k: usize| (first + k * step) as f64 - c[0];
+        let tested = |k: usize| {
+            let dx = at(k);
             let (s, t) = (dx * cs + dy * sn, -dx * sn + dy * cs);
-            if s * s * inv_a2 + t * t * inv_b2 > 1.0 {
-                continue;
+            s * s * inv_a2 + t * t * inv_b2 <= 1.0
+        };
+        for k in 0..inner_lo {
+            if tested(k) {
+                sums.add(at(k), dy, span[k * step]);
             }
-            let i = f64::from(p);
-            let wgt = ((paper - i) * inv_contrast).max(0.0);
-            sw += wgt;
-            swx += wgt * dx;
-            swy += wgt * dy;
-            if i < mid {
-                n += 1.0;
-                sx += dx;
-                sy += dy;
-                sxx += dx * dx;
-                syy += dy * dy;
-                sxy += dx * dy;
+        }
+        if step == 1 {
+            for (k, &p) in span[inner_lo..inner_hi].iter().enumerate() {
+                sums.add(at(inner_lo + k), dy, p);
+            }
+        } else {
+            for k in inner_lo..inner_hi {
+                sums.add(at(k), dy, span[k * step]);
+            }
+        }
+        for k in inner_hi..points {
+            if tested(k) {
+                sums.add(at(k), dy, span[k * step]);
             }
         }
     }
+    let Sums {
+        sw,
+        swx,
+        swy,
+        n,
+        sx,
+        sy,
+        sxx,
+        syy,
+        sxy,
+        ..
+    } = sums;
     if n < 3.0 || sw <= 0.0 {
         return None;
     }
@@ -461,6 +538,155 @@ mod tests {
     use crate::testutil::{level, Sheet};
     use crate::threshold::{BitImage, Thresholder};
     use follower_scene::{Disc, GrayImage, Target};
+
+    /// [`refine`] as it was first written, testing every pixel of the row span against the
+    /// window: the reference the faster one (inner pixels summed untested) must equal to the
+    /// bit.
+    fn reference_refine(
+        img: &GrayView<'_>,
+        c: [f64; 2],
+        (a, b, angle): (f64, f64, f64),
+        (ink, paper): (f64, f64),
+        scale: f64,
+    ) -> Option<Candidate> {
+        let contrast = paper - ink;
+        if !is_positive(contrast) {
+            return None;
+        }
+        let (wa, wb) = (scale * a + 0.5, scale * b + 0.5);
+        let (cs, sn) = (angle.cos(), angle.sin());
+        let x0 = (c[0] - wa).floor().max(0.0) as usize;
+        let y0 = (c[1] - wa).floor().max(0.0) as usize;
+        let x1 = ((c[0] + wa).ceil() as usize).min(img.width().saturating_sub(1));
+        let y1 = ((c[1] + wa).ceil() as usize).min(img.height().saturating_sub(1));
+        let (inv_a2, inv_b2) = (1.0 / (wa * wa), 1.0 / (wb * wb));
+        let mut sums = Sums {
+            paper,
+            inv_contrast: 1.0 / contrast,
+            mid: ink + 0.5 * contrast,
+            ..Sums::default()
+        };
+        let step = ((b / 8.0).floor() as usize).clamp(1, 8);
+        let qa = cs * cs * inv_a2 + sn * sn * inv_b2;
+        let qb = 2.0 * cs * sn * (inv_a2 - inv_b2);
+        let qc = sn * sn * inv_a2 + cs * cs * inv_b2;
+        for y in (y0..=y1).step_by(step) {
+            let row = img.row(y);
+            let dy = y as f64 - c[1];
+            let (b1, c1) = (qb * dy, qc * dy * dy - 1.0);
+            let half = (b1 * b1 - 4.0 * qa * c1).max(0.0).sqrt() / (2.0 * qa);
+            let mid_dx = -b1 / (2.0 * qa);
+            let (lo, hi) = (c[0] + mid_dx - half - 1.0, c[0] + mid_dx + half + 1.0);
+            let first = if lo > x0 as f64 {
+                x0 + ((lo - x0 as f64) / step as f64).ceil() as usize * step
+            } else {
+                x0
+            };
+            let last = if hi < x1 as f64 {
+                hi.max(0.0) as usize
+            } else {
+                x1
+            };
+            let Some(span) = row.get(first..=last.min(x1)) else {
+                continue;
+            };
+            for (k, &p) in span.iter().step_by(step).enumerate() {
+                let dx = (first + k * step) as f64 - c[0];
+                let (s, t) = (dx * cs + dy * sn, -dx * sn + dy * cs);
+                if s * s * inv_a2 + t * t * inv_b2 <= 1.0 {
+                    sums.add(dx, dy, p);
+                }
+            }
+        }
+        let Sums {
+            sw,
+            swx,
+            swy,
+            n,
+            sx,
+            sy,
+            sxx,
+            syy,
+            sxy,
+            ..
+        } = sums;
+        if n < 3.0 || sw <= 0.0 {
+            return None;
+        }
+        let (mx, my) = (sx / n, sy / n);
+        let cell = (step * step) as f64;
+        let cov = [
+            sxx / n - mx * mx + cell / 12.0,
+            syy / n - my * my + cell / 12.0,
+            sxy / n - mx * my,
+        ];
+        let (l1, l2, ang) = eig_sym2(cov);
+        if !is_positive(l2) {
+            return None;
+        }
+        Some(Candidate {
+            center: [c[0] + swx / sw, c[1] + swy / sw],
+            cov,
+            darkness: sw * cell * contrast,
+            area: n * cell,
+            major: 4.0 * l1.sqrt(),
+            minor: 4.0 * l2.sqrt(),
+            angle: ang,
+            ink,
+            paper,
+            refined: true,
+        })
+    }
+
+    #[test]
+    fn refine_equals_the_reference_to_the_bit() {
+        // Fixed-seed random frames and windows: small and large (coarse grid), round and
+        // flat, at every angle, inside the frame and cut by its edges.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let (w, h) = (160, 120);
+        let px: Vec<u8> = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
+        let img = GrayView::new(&px, w, h).unwrap();
+        let mut compared = 0;
+        for _ in 0..4000 {
+            let c = [unit() * 180.0 - 10.0, unit() * 140.0 - 10.0];
+            let a = 0.5 + unit() * 70.0;
+            let b = a * (0.1 + 0.9 * unit());
+            let angle = (unit() - 0.5) * 2.0 * PI;
+            let ink = unit() * 100.0;
+            let paper = ink + 1.0 + unit() * 150.0;
+            let scale = if unit() < 0.5 { WINDOW_SCALE } else { 2.0 };
+            let got = refine(&img, c, (a, b, angle), (ink, paper), scale);
+            let want = reference_refine(&img, c, (a, b, angle), (ink, paper), scale);
+            let bits = |r: Option<Candidate>| {
+                r.map(|r| {
+                    [
+                        r.center[0],
+                        r.center[1],
+                        r.cov[0],
+                        r.cov[1],
+                        r.cov[2],
+                        r.area,
+                        r.darkness,
+                    ]
+                    .map(f64::to_bits)
+                })
+            };
+            assert_eq!(
+                bits(got),
+                bits(want),
+                "at {c:?}, axes {a} {b}, angle {angle}"
+            );
+            compared += usize::from(want.is_some());
+        }
+        assert!(compared > 3000, "only {compared} windows measured anything");
+    }
 
     fn candidates(c: &GrayImage, cfg: &DetectorConfig) -> Vec<Candidate> {
         let view = c.view();

@@ -256,7 +256,8 @@ mod budget_tests {
         let _ = d.detect(&frame);
         let s = d.stats();
         assert!(s.shaped > filter::MAX_GREY_TESTS, "{s:?}");
-        assert!(s.candidates > MAX_CANDIDATES, "{s:?}");
+        // The grey-level tests stop once the cap's worth of candidates passed them.
+        assert_eq!(s.candidates, MAX_CANDIDATES, "{s:?}");
         assert_eq!(d.candidates().len(), MAX_CANDIDATES);
         assert!(s.hypotheses <= recognize::MAX_HYPOTHESES, "{s:?}");
     }
