@@ -38,6 +38,7 @@ pub mod detection;
 pub mod error;
 pub mod filter;
 pub mod geometry;
+pub mod grid;
 pub mod hough;
 pub mod label;
 pub mod morphology;

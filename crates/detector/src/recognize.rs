@@ -32,6 +32,7 @@ use crate::geometry::{
     apply_h, congruence, fit_affine, fit_homography4, inv2, invert3, is_positive, jacobian_h, mul2,
     norm, projected_circle_center, sub, sym2_pow, Affine, M2, P2,
 };
+use crate::grid::Grid;
 use crate::marker::{clear_of_circles, for_each_paper_point, Role, PAIRS, PAPER_POINTS};
 use crate::{DetectorConfig, GrayView};
 use std::f64::consts::PI;
@@ -73,6 +74,14 @@ pub struct Recognizer {
     verdicts: Verdicts,
     /// Hypotheses verified in the last frame.
     hypotheses: usize,
+    /// The candidates' centres, bucketed for the searches near a point.
+    grid: Grid,
+    /// Per candidate: its place in `order`.
+    rank: Vec<u32>,
+    /// Scratch: a circle's possible partners (the pair search).
+    partners: Vec<u32>,
+    /// Scratch: the candidates near a predicted circle.
+    pool: Vec<u32>,
 }
 
 /// Per-frame verdicts of the classifier on the candidates.
@@ -178,15 +187,36 @@ impl Recognizer {
                 .map(|c| Some((sym2_pow(c.cov, -0.5)?, sym2_pow(c.cov, 0.5)?))),
         );
 
+        self.grid
+            .build(cands.iter().map(|c| c.center), img.width(), img.height());
+        self.rank.clear();
+        self.rank.resize(n, 0);
+        for (r, &k) in self.order.iter().enumerate() {
+            self.rank[k as usize] = r as u32;
+        }
+        let mut partners = std::mem::take(&mut self.partners);
         let mut best: Option<(f64, Detection)> = None;
+        let mut confident = None;
         'large: for ii in 0..n {
             let i = self.order[ii] as usize;
             let Some((wi, si)) = self.whiten[i] else {
                 continue;
             };
             let ci = &cands[i];
-            for jj in 0..n {
-                let j = self.order[jj] as usize;
+            // The partners the distance test below can accept (within 3 diameters and 2 px,
+            // a pixel's margin more), from the grid, in the order of decreasing area that
+            // scanning every candidate took them in.
+            partners.clear();
+            let reach = 3.0 * ci.major + 2.0 + 1.0;
+            if reach.is_finite() {
+                self.grid.near(ci.center, reach, &mut partners);
+                let rank = &self.rank;
+                partners.sort_unstable_by_key(|&j| rank[j as usize]);
+            } else {
+                partners.extend_from_slice(&self.order);
+            }
+            for &j in &partners {
+                let j = j as usize;
                 if j == i {
                     continue;
                 }
@@ -231,7 +261,8 @@ impl Recognizer {
                         continue;
                     };
                     if det.count() == 4 && det.confidence > 0.8 {
-                        return Some(det);
+                        confident = Some(det);
+                        break 'large;
                     }
                     if best.as_ref().is_none_or(|(b, _)| score > *b) {
                         best = Some((score, det));
@@ -239,7 +270,8 @@ impl Recognizer {
                 }
             }
         }
-        best.map(|(_, d)| d)
+        self.partners = partners;
+        confident.or(best.map(|(_, d)| d))
     }
 
     /// Hypotheses (matching pairs) verified in the last frame.
@@ -297,9 +329,14 @@ impl Recognizer {
         h.taken[large.index()] = Some(i as u32);
         h.circles[small.index()] = Some(*cj);
         h.taken[small.index()] = Some(j as u32);
+        let near = Near {
+            grid: &self.grid,
+            pool: &mut self.pool,
+        };
         take_predicted(
             &mut h,
             cands,
+            near,
             pair_affine(ci, cj, large, small, &wi, &si),
             ci.ink,
             &mut |m| self.verdicts.usable(judge, img, cands, m),
@@ -359,6 +396,12 @@ struct EdgeView {
     recovered: bool,
 }
 
+/// Where [`take_predicted`] looks for candidates: the frame's grid and a scratch list.
+struct Near<'a> {
+    grid: &'a Grid,
+    pool: &'a mut Vec<u32>,
+}
+
 /// Predicts the circles `h` lacks through `map`, takes the nearest fitting candidates, and
 /// refits; twice, the second time tighter. `ink` is the pair's larger circle's ink level
 /// (blur greys the smaller circles, not the largest); only candidates `usable` accepts are
@@ -366,6 +409,7 @@ struct EdgeView {
 fn take_predicted(
     h: &mut Hypothesis,
     cands: &[Candidate],
+    near: Near<'_>,
     mut map: Affine,
     ink: f64,
     usable: &mut impl FnMut(usize) -> bool,
@@ -392,7 +436,17 @@ fn take_predicted(
             let pred = map.apply(role.center());
             let pred_area = PI * (role.diameter() / 2.0).powi(2) * det_a;
             let mut pick: Option<(f64, u32)> = None;
-            for (m, cm) in cands.iter().enumerate() {
+            // The candidates the axis test below can accept (a pixel's margin more), from
+            // the grid; not in index order, so ties in `e` go to the lower index explicitly,
+            // as the scan in index order gave them.
+            near.pool.clear();
+            if reach.is_finite() && pred[0].is_finite() && pred[1].is_finite() {
+                near.grid.near(pred, reach + 1.0, near.pool);
+            } else {
+                near.pool.extend(0..cands.len() as u32);
+            }
+            for &m in near.pool.iter() {
+                let (m, cm) = (m as usize, &cands[m as usize]);
                 let d = sub(cm.center, pred);
                 if d[0].abs() > reach || d[1].abs() > reach {
                     continue;
@@ -410,7 +464,8 @@ fn take_predicted(
                 if !(0.5..=2.0).contains(&ratio) {
                     continue;
                 }
-                if pick.is_none_or(|(b, _)| e < b) && usable(m) {
+                let better = pick.is_none_or(|(b, bm)| e < b || (e == b && (m as u32) < bm));
+                if better && usable(m) {
                     pick = Some((e, m as u32));
                 }
             }
