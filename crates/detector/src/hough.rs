@@ -1,5 +1,5 @@
 //! The Hough backend: circle candidates from a gradient Hough transform on the grey levels,
-//! the thesis' alternative to connected components (its reference [40] approach: a 2-D
+//! the thesis' alternative to connected components (its reference \[40\] approach: a 2-D
 //! accumulator of centres first, then a radius histogram per centre peak), made tolerant of
 //! the ellipses that tilted circles image to, and fast.
 //!

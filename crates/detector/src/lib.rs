@@ -17,7 +17,8 @@
 //! 5. [`recognize`]: pair hypotheses from the marker's pair table (docs/marker.md), prediction of the other
 //!    circles through the fitted map, verification, chirality, role assignment.
 //!
-//! Beside them: [`geometry`] (the small fixed-size maps recognition fits) and the output type
+//! Beside them: [`geometry`] (the small fixed-size maps recognition fits), [`grid`] (the
+//! candidates' centres bucketed, for recognition's searches near a point) and the output type
 //! ([`Detection`]). The marker's geometry ([`marker`]), the input image ([`GrayView`]) and the
 //! camera intrinsics ([`Intrinsics`]) come from `follower-core`, re-exported here. `docs/detector.md` explains the
 //! method, the settings and the measured figures.
