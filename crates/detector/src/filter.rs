@@ -351,6 +351,17 @@ fn candidate(
     })
 }
 
+/// `x.ceil()` as a usize, for the window bounds of [`refine`]: 0 for a negative `x` or a NaN,
+/// saturating past `usize::MAX` (as `x.ceil() as usize` is), without libm's `ceil` call.
+fn ceil_usize(x: f64) -> usize {
+    let t = x as usize;
+    if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
 /// The sums [`refine`] accumulates over its window: darkness-weighted (`sw`, the weight
 /// `(paper - pixel) / contrast` clamped at 0, and its first moments) and, over the pixels
 /// darker than the midpoint, the count and the first and second moments.
@@ -409,10 +420,12 @@ pub fn refine(
     let (wa, wb) = (scale * a + 0.5, scale * b + 0.5);
     let (cs, sn) = (angle.cos(), angle.sin());
     let ext = wa; // wa >= wb
-    let x0 = (c[0] - ext).floor().max(0.0) as usize;
-    let y0 = (c[1] - ext).floor().max(0.0) as usize;
-    let x1 = ((c[0] + ext).ceil() as usize).min(img.width().saturating_sub(1));
-    let y1 = ((c[1] + ext).ceil() as usize).min(img.height().saturating_sub(1));
+                  // `floor` and `ceil` are libm calls on x86_64 (no SSE4.1 in its baseline): truncation
+                  // and `ceil_usize` give the same integers for the values here, clamped at 0 as before.
+    let x0 = (c[0] - ext).max(0.0) as usize;
+    let y0 = (c[1] - ext).max(0.0) as usize;
+    let x1 = ceil_usize(c[0] + ext).min(img.width().saturating_sub(1));
+    let y1 = ceil_usize(c[1] + ext).min(img.height().saturating_sub(1));
     let (inv_a2, inv_b2) = (1.0 / (wa * wa), 1.0 / (wb * wb));
     let mut sums = Sums {
         paper,
@@ -423,7 +436,7 @@ pub fn refine(
     // Large circles are sampled on a coarser grid: a few hundred samples fix the centroid
     // and the moments of a large ellipse as well as every pixel would, at a fraction of the
     // cost (the window of a 100 px circle holds 20 000 pixels).
-    let step = ((b / 8.0).floor() as usize).clamp(1, 8);
+    let step = ((b / 8.0) as usize).clamp(1, 8);
     // The window's span on a row, for `dy`: the roots of the quadratic in `dx` that the
     // window test below is, widened by a pixel (so every pixel that passes the exact test
     // is inside it whatever the rounding; the test still decides). Scanning only the span
@@ -442,7 +455,7 @@ pub fn refine(
         // The first column of the step grid from x0 at or after `lo`, and the last at or
         // before `hi`, within x0..=x1.
         let first = if lo > x0 as f64 {
-            x0 + ((lo - x0 as f64) / step as f64).ceil() as usize * step
+            x0 + ceil_usize((lo - x0 as f64) / step as f64) * step
         } else {
             x0
         };
@@ -461,9 +474,13 @@ pub fn refine(
         // instructions for the refinement of a crowded frame's candidates (callgrind).
         let points = span.len().div_ceil(step);
         let grid = |x: f64| (x - first as f64) / step as f64;
-        let inner_lo = grid(lo + 2.0).ceil().clamp(0.0, points as f64) as usize;
-        let inner_hi =
-            (grid(hi - 2.0).floor() + 1.0).clamp(inner_lo as f64, points as f64) as usize;
+        let inner_lo = ceil_usize(grid(lo + 2.0)).min(points);
+        let g_hi = grid(hi - 2.0);
+        let inner_hi = if g_hi >= 0.0 {
+            (g_hi as usize).saturating_add(1).clamp(inner_lo, points)
+        } else {
+            inner_lo
+        };
         let at = |k: usize| (first + k * step) as f64 - c[0];
         let tested = |k: usize| {
             let dx = at(k);

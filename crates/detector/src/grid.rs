@@ -98,12 +98,13 @@ impl Grid {
 
     /// The column of `x`, clamped to the grid (a NaN gives column 0).
     fn col(&self, x: f64) -> usize {
-        ((x / self.cell).floor().max(0.0) as usize).min(self.cols - 1)
+        // Truncation is the floor at 0 and above (and no libm call).
+        ((x / self.cell).max(0.0) as usize).min(self.cols - 1)
     }
 
     /// The row of `y`, clamped to the grid.
     fn row(&self, y: f64) -> usize {
-        ((y / self.cell).floor().max(0.0) as usize).min(self.rows - 1)
+        ((y / self.cell).max(0.0) as usize).min(self.rows - 1)
     }
 }
 
