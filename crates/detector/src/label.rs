@@ -234,40 +234,57 @@ fn join_rows(runs: &[Run], parent: &mut [u32], prev: Range<usize>, cur: Range<us
 }
 
 /// Appends the runs of set bits of one bit row.
+///
+/// Word by word, a run starts at a set bit whose left neighbour is clear and ends at a set
+/// bit whose right neighbour is clear: both sets come out of the word with two shifts, and
+/// are read lowest bit first (`trailing_zeros`, then clearing that bit), so a run costs two
+/// bit scans. A run reaching a word's top bit goes on into the next word. (It replaced a
+/// state machine with a branch per edge on whether a run was open: labelling took 4 % fewer
+/// instructions, callgrind, docs/detector.md "Worst case".)
 pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
+    // The start of the run that reached the previous word's top bit, if one did.
     let mut open: Option<u32> = None;
     for (k, &word) in row.iter().enumerate() {
         let base = (k * 64) as u32;
-        let mut w = word;
-        let mut pos = 0u32; // bits of `word` below `pos` are consumed
-        loop {
-            match open {
-                None => {
-                    if w == 0 {
-                        break;
-                    }
-                    let s = w.trailing_zeros();
-                    open = Some(base + s);
-                    pos = s;
-                    // Clear everything below `s`, then look for the run's end.
-                    w = !0u64 << s & word;
-                }
-                Some(x0) => {
-                    // Zeros of `word` at or above `pos`.
-                    let zeros = !word & (!0u64).checked_shl(pos).unwrap_or(0);
-                    if zeros == 0 {
-                        break; // the run continues into the next word
-                    }
-                    let e = zeros.trailing_zeros();
-                    out.push(Run {
-                        y,
-                        x0,
-                        x1: base + e - 1,
-                    });
-                    open = None;
-                    pos = e;
-                    w = word & (!0u64).checked_shl(e).unwrap_or(0);
-                }
+        let carried = u64::from(open.is_some());
+        let mut starts = word & !((word << 1) | carried);
+        // Ends inside the word; a set top bit is the next word's to end (or the row's).
+        let mut ends = word & !(word >> 1) & !(1u64 << 63);
+        if let Some(x0) = open {
+            if word & 1 == 0 {
+                // The run ended on the previous word's top bit.
+                out.push(Run {
+                    y,
+                    x0,
+                    x1: base - 1,
+                });
+                open = None;
+            } else if ends != 0 {
+                // It goes on into this word and ends at its first end.
+                out.push(Run {
+                    y,
+                    x0,
+                    x1: base + ends.trailing_zeros(),
+                });
+                ends &= ends - 1;
+                open = None;
+            } else {
+                continue; // every bit set: it goes on
+            }
+        }
+        while starts != 0 {
+            let a = base + starts.trailing_zeros();
+            starts &= starts - 1;
+            if ends != 0 {
+                out.push(Run {
+                    y,
+                    x0: a,
+                    x1: base + ends.trailing_zeros(),
+                });
+                ends &= ends - 1;
+            } else {
+                // The last run of the word reaches its top bit.
+                open = Some(a);
             }
         }
     }
@@ -341,6 +358,40 @@ mod tests {
         }
         out.sort_unstable();
         out
+    }
+
+    #[test]
+    fn runs_across_word_edges_match_reference() {
+        // The patterns the random rows rarely draw: whole words set, runs ending exactly on
+        // a word's top bit, starting on its bottom bit, one pixel either side of the edge,
+        // and runs to the row's end.
+        let mut rows: Vec<Vec<bool>> = vec![
+            vec![true; 64],
+            vec![true; 200],
+            (0..192).map(|x| x < 64).collect(),
+            (0..192).map(|x| x >= 64).collect(),
+            (0..192).map(|x| x == 63 || x == 64).collect(),
+            (0..192).map(|x| x == 63 || x == 65).collect(),
+            (0..192).map(|x| (60..130).contains(&x)).collect(),
+            (0..192).map(|x| x % 2 == 0).collect(),
+            (0..192).map(|x| x % 64 == 0 || x % 64 == 63).collect(),
+            (0..130).map(|x| x >= 127).collect(),
+        ];
+        for period in [3, 5, 63, 64, 65, 127] {
+            rows.push((0..300).map(|x| (x / period) % 2 == 1).collect());
+        }
+        for bits in rows {
+            let mut img = BitImage::default();
+            img.reset(bits.len(), 1);
+            for (x, &b) in bits.iter().enumerate() {
+                if b {
+                    img.set(x, 0);
+                }
+            }
+            let mut got = Vec::new();
+            extract_runs(img.row(0), 0, &mut got);
+            assert_eq!(got, runs_reference(&bits, 0), "{bits:?}");
+        }
     }
 
     proptest! {
