@@ -93,8 +93,11 @@ impl Blob {
         let (x0, x1, y) = (i64::from(r.x0), i64::from(r.x1), i64::from(r.y));
         let n = x1 - x0 + 1;
         let sx = (x0 + x1) * n / 2;
-        let s2 = |k: i64| k * (k + 1) * (2 * k + 1) / 6;
-        let sxx = s2(x1) - s2(x0 - 1);
+        // The sum of x^2 over x0..=x1: n x0^2 + 2 x0 (0 + 1 + ... + (n-1)) + (0^2 + ... +
+        // (n-1)^2), one division where the difference of two square-pyramidal numbers took
+        // two (exact either way: each quotient is an integer).
+        let m = n - 1;
+        let sxx = n * x0 * x0 + x0 * m * n + m * n * (2 * m + 1) / 6;
         if self.area == 0 {
             self.x_min = r.x0;
             self.x_max = r.x1;
@@ -358,6 +361,28 @@ mod tests {
         }
         out.sort_unstable();
         out
+    }
+
+    #[test]
+    fn a_runs_moment_sums_equal_the_sums_over_its_pixels() {
+        for (x0, x1, y) in [
+            (0, 0, 0),
+            (0, 639, 479),
+            (5, 5, 3),
+            (17, 300, 12),
+            (1000, 16383, 16383),
+        ] {
+            let mut b = Blob::default();
+            b.add_run(&Run { y, x0, x1 });
+            let xs = i64::from(x0)..=i64::from(x1);
+            let y = i64::from(y);
+            assert_eq!(b.area, (x1 - x0 + 1) as u64);
+            assert_eq!(b.sx, xs.clone().sum::<i64>());
+            assert_eq!(b.sxx, xs.clone().map(|x| x * x).sum::<i64>());
+            assert_eq!(b.sy, y * b.area as i64);
+            assert_eq!(b.syy, y * y * b.area as i64);
+            assert_eq!(b.sxy, xs.map(|x| x * y).sum::<i64>());
+        }
     }
 
     #[test]
