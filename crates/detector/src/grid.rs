@@ -39,13 +39,17 @@ pub struct Grid {
     start: Vec<u32>,
     /// Candidate indices, grouped by cell, ascending within a cell.
     items: Vec<u32>,
-    /// Each candidate's cell, while building.
+    /// Each candidate's cell, while building (`u32::MAX`: a centre that is not finite).
     cell_of: Vec<u32>,
+    /// The candidates whose centre is not finite: every answer holds them, as a scan of
+    /// every candidate would meet them (whatever its tests then make of a NaN).
+    anywhere: Vec<u32>,
 }
 
 impl Grid {
     /// Buckets `centres` (candidate `k` at the `k`-th) for a `width` x `height` frame.
-    /// Centres off the frame (or not finite) go to the nearest border cell.
+    /// Centres off the frame go to the nearest border cell; those not finite to no cell
+    /// (every answer holds them).
     pub fn build(&mut self, centres: impl Iterator<Item = [f64; 2]>, width: usize, height: usize) {
         let side = width.max(height).max(1);
         self.cell = MIN_CELL.max((side as f64 / MAX_CELLS_PER_SIDE as f64).ceil());
@@ -53,23 +57,33 @@ impl Grid {
         self.rows = ((height.max(1) as f64 / self.cell).ceil() as usize).max(1);
         let cells = self.cols * self.rows;
         self.cell_of.clear();
-        for p in centres {
-            let (cx, cy) = (self.col(p[0]), self.row(p[1]));
-            self.cell_of.push((cy * self.cols + cx) as u32);
+        self.anywhere.clear();
+        for (k, p) in centres.enumerate() {
+            if p[0].is_finite() && p[1].is_finite() {
+                let (cx, cy) = (self.col(p[0]), self.row(p[1]));
+                self.cell_of.push((cy * self.cols + cx) as u32);
+            } else {
+                self.cell_of.push(u32::MAX);
+                self.anywhere.push(k as u32);
+            }
         }
         // Counting sort by cell: stable, so ascending indices within a cell.
         self.start.clear();
         self.start.resize(cells + 1, 0);
-        for &c in &self.cell_of {
+        for &c in self.cell_of.iter().filter(|&&c| c != u32::MAX) {
             self.start[c as usize + 1] += 1;
         }
         for c in 0..cells {
             self.start[c + 1] += self.start[c];
         }
         self.items.clear();
-        self.items.resize(self.cell_of.len(), 0);
+        self.items
+            .resize(self.cell_of.len() - self.anywhere.len(), 0);
         // `start[c]` is advanced as cell `c` fills, then restored from its neighbour.
         for (k, &c) in self.cell_of.iter().enumerate() {
+            if c == u32::MAX {
+                continue;
+            }
             let slot = &mut self.start[c as usize];
             self.items[*slot as usize] = k as u32;
             *slot += 1;
@@ -81,8 +95,10 @@ impl Grid {
     }
 
     /// Appends to `out` every candidate whose cell meets the square of half-side `reach`
-    /// round `p`: all those within `reach` of `p` on both axes, and some further. Cell by
-    /// cell, ascending within a cell.
+    /// round `p`: all those within `reach` of `p` on both axes, and some further, then those
+    /// whose centre is not finite. Cell by cell, ascending within a cell. `p` and `reach`
+    /// must be finite (a NaN would answer one column); the callers scan every candidate
+    /// otherwise.
     pub fn near(&self, p: [f64; 2], reach: f64, out: &mut Vec<u32>) {
         if self.cols == 0 {
             return;
@@ -94,6 +110,7 @@ impl Grid {
             let span = self.start[a] as usize..self.start[b + 1] as usize;
             out.extend_from_slice(&self.items[span]);
         }
+        out.extend_from_slice(&self.anywhere);
     }
 
     /// The column of `x`, clamped to the grid (a NaN gives column 0).
@@ -155,6 +172,21 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_centre_that_is_not_finite_is_in_every_answer() {
+        let centres = [
+            [5.0, 5.0],
+            [f64::NAN, 3.0],
+            [600.0, 400.0],
+            [1.0, f64::INFINITY],
+        ];
+        let mut grid = Grid::default();
+        grid.build(centres.iter().copied(), 640, 480);
+        let mut near = Vec::new();
+        grid.near([600.0, 400.0], 2.0, &mut near);
+        assert_eq!(near, [2, 1, 3]);
     }
 
     #[test]

@@ -208,7 +208,7 @@ impl Recognizer {
             // scanning every candidate took them in.
             partners.clear();
             let reach = 3.0 * ci.major + 2.0 + 1.0;
-            if reach.is_finite() {
+            if reach.is_finite() && ci.center.iter().all(|v| v.is_finite()) {
                 self.grid.near(ci.center, reach, &mut partners);
                 let rank = &self.rank;
                 partners.sort_unstable_by_key(|&j| rank[j as usize]);
