@@ -90,7 +90,7 @@ pub struct CandidateFilter {
     /// Unit circle directions for the ring.
     dirs: [[f64; 2]; RING],
     /// The blobs of the frame that passed the size and shape tests, with their ellipse.
-    shaped: Vec<(u32, (f64, f64, f64))>,
+    shaped: Vec<(u32, Ellipse)>,
     /// How many blobs passed them in the last frame (before [`MAX_GREY_TESTS`]).
     shaped_count: usize,
     /// The blobs of the frame that passed the grey-level tests too: index, ellipse, (ink,
@@ -100,9 +100,21 @@ pub struct CandidateFilter {
     levelled_count: usize,
 }
 
+/// A blob's moment ellipse, as the shape test measured it: semi-axes `a >= b`, the major
+/// axis' angle, and that angle's cosine and sine (kept for the grey-level tests, which would
+/// otherwise compute them again for each of up to [`MAX_GREY_TESTS`] blobs).
+#[derive(Clone, Copy, Debug)]
+struct Ellipse {
+    a: f64,
+    b: f64,
+    angle: f64,
+    cos: f64,
+    sin: f64,
+}
+
 /// A blob that passed the size, shape and grey-level tests: its index, its moment ellipse,
 /// and its (ink, paper) levels.
-type Levelled = (u32, (f64, f64, f64), (f64, f64));
+type Levelled = (u32, Ellipse, (f64, f64));
 
 impl CandidateFilter {
     /// A filter for `cfg`.
@@ -167,7 +179,7 @@ impl CandidateFilter {
             // Every frame of eval-dev but the crowded: all tested, in frame order.
             for &(i, shape) in &self.shaped {
                 let b = &blobs[i as usize];
-                if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
+                if let Some(levels) = self.levels_of(img, b.centroid(), &shape, global_threshold) {
                     self.levelled.push((i, shape, levels));
                 }
             }
@@ -182,13 +194,13 @@ impl CandidateFilter {
             // kept in frame order, the cap would keep one band of the frame whole and drop the
             // rest, and a phantom at the band's edge would lose the crowd of candidates round
             // it that `recognize` refuses it by (on the hard set, one lattice frame did so).
-            let area = |x: &(u32, (f64, f64, f64))| blobs[x.0 as usize].area;
-            let scatter = |x: &(u32, (f64, f64, f64))| x.0.wrapping_mul(0x9e37_79b1);
+            let area = |x: &(u32, Ellipse)| blobs[x.0 as usize].area;
+            let scatter = |x: &(u32, Ellipse)| x.0.wrapping_mul(0x9e37_79b1);
             self.shaped
                 .sort_unstable_by(|x, y| area(y).cmp(&area(x)).then(scatter(x).cmp(&scatter(y))));
             for &(i, shape) in self.shaped.iter().take(MAX_GREY_TESTS) {
                 let b = &blobs[i as usize];
-                if let Some(levels) = self.levels(img, b.centroid(), shape, global_threshold) {
+                if let Some(levels) = self.levels_of(img, b.centroid(), &shape, global_threshold) {
                     self.levelled.push((i, shape, levels));
                     if self.levelled.len() == MAX_CANDIDATES {
                         break;
@@ -200,7 +212,12 @@ impl CandidateFilter {
         }
         self.levelled_count = self.levelled.len();
         for &(i, shape, levels) in &self.levelled {
-            if let Some(c) = candidate(img, &blobs[i as usize], shape, levels) {
+            if let Some(c) = candidate(
+                img,
+                &blobs[i as usize],
+                (shape.a, shape.b, shape.angle),
+                levels,
+            ) {
                 out.push(c);
             }
         }
@@ -218,10 +235,11 @@ impl CandidateFilter {
         self.shaped_count
     }
 
-    /// The shape test; returns the moment ellipse (semi-axes a >= b, angle) if it passes.
-    fn shape_ok(&self, b: &Blob) -> Option<(f64, f64, f64)> {
+    /// The shape test; returns the moment ellipse if it passes.
+    fn shape_ok(&self, b: &Blob) -> Option<Ellipse> {
         let cov = b.covariance();
         let (l1, l2, angle) = eig_sym2(cov);
+        let (c, s) = (angle.cos(), angle.sin());
         if !is_positive(l2) {
             return None;
         }
@@ -247,7 +265,6 @@ impl CandidateFilter {
                     return None;
                 }
                 // The ellipse's own bounding box must match the blob's.
-                let (c, s) = (angle.cos(), angle.sin());
                 let hx = 2.0 * (a * a * c * c + bb * bb * s * s).sqrt();
                 let hy = 2.0 * (a * a * s * s + bb * bb * c * c).sqrt();
                 let tol = 0.12 + 1.5 / a.max(1.0);
@@ -261,7 +278,25 @@ impl CandidateFilter {
                 }
             }
         }
-        Some((a, bb, angle))
+        Some(Ellipse {
+            a,
+            b: bb,
+            angle,
+            cos: c,
+            sin: s,
+        })
+    }
+
+    /// [`Self::levels`] of a shaped blob, with the cosine and sine its shape test took
+    /// (the same values `levels` would compute again).
+    fn levels_of(
+        &self,
+        img: &GrayView<'_>,
+        c: [f64; 2],
+        e: &Ellipse,
+        global_threshold: Option<u8>,
+    ) -> Option<(f64, f64)> {
+        self.levels_along(img, c, (e.a, e.b), (e.cos, e.sin), global_threshold)
     }
 
     /// The black-circle and white-surround tests of an ellipse centred on `c` with semi-axes
@@ -276,7 +311,25 @@ impl CandidateFilter {
         (a, bb, angle): (f64, f64, f64),
         global_threshold: Option<u8>,
     ) -> Option<(f64, f64)> {
-        let (u, v) = ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]);
+        self.levels_along(
+            img,
+            c,
+            (a, bb),
+            (angle.cos(), angle.sin()),
+            global_threshold,
+        )
+    }
+
+    /// [`Self::levels`] with the major axis given by its cosine and sine.
+    fn levels_along(
+        &self,
+        img: &GrayView<'_>,
+        c: [f64; 2],
+        (a, bb): (f64, f64),
+        (cs, sn): (f64, f64),
+        global_threshold: Option<u8>,
+    ) -> Option<(f64, f64)> {
+        let (u, v) = ([cs, sn], [-sn, cs]);
         let at = |s: f64, t: f64| [c[0] + s * u[0] + t * v[0], c[1] + s * u[1] + t * v[1]];
         // Black-circle test: mean of five samples inside.
         let mut ink = 0.0;
