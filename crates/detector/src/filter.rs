@@ -175,38 +175,37 @@ impl CandidateFilter {
         }
         self.shaped_count = self.shaped.len();
         self.levelled.clear();
-        if self.shaped.len() <= MAX_CANDIDATES {
-            // Every frame of eval-dev but the crowded: all tested, in frame order.
-            for &(i, shape) in &self.shaped {
-                let b = &blobs[i as usize];
-                if let Some(levels) = self.levels_of(img, b.centroid(), &shape, global_threshold) {
-                    self.levelled.push((i, shape, levels));
-                }
-            }
-        } else {
-            // A crowd: what is handed on is the MAX_CANDIDATES largest blobs that pass the
-            // grey-level tests (largest first, ties in frame order), among the MAX_GREY_TESTS
-            // largest that passed the size and shape tests. Testing the largest first and
-            // stopping once MAX_CANDIDATES have passed finds those without testing the rest
-            // (on a lattice, half the blobs or more): the same set as testing all and keeping
-            // the largest, in less time. Blobs of equal area (a lattice's dots) are taken in
-            // a scattered order (a multiplicative hash of their index), not in frame order:
-            // kept in frame order, the cap would keep one band of the frame whole and drop the
-            // rest, and a phantom at the band's edge would lose the crowd of candidates round
-            // it that `recognize` refuses it by (on the hard set, one lattice frame did so).
+        // A crowd: what is handed on is the MAX_CANDIDATES largest blobs that pass the
+        // grey-level tests (largest first, ties in a scattered order), among the
+        // MAX_GREY_TESTS largest that passed the size and shape tests. Testing the largest
+        // first and stopping once MAX_CANDIDATES have passed finds those without testing the
+        // rest: the same set as testing all and keeping the largest. Blobs of equal area (a
+        // lattice's dots) are taken in a scattered order (a multiplicative hash of their
+        // index), not in frame order: kept in frame order, the cap would keep one band of the
+        // frame whole and drop the rest, and a phantom at the band's edge would lose the crowd
+        // of candidates round it that `recognize` refuses it by (on the hard set, one lattice
+        // frame did so). Below MAX_CANDIDATES (every frame of eval-dev but the crowded) all
+        // are tested in frame order and no cap is reached.
+        let crowd = self.shaped.len() > MAX_CANDIDATES;
+        if crowd {
             let area = |x: &(u32, Ellipse)| blobs[x.0 as usize].area;
             let scatter = |x: &(u32, Ellipse)| x.0.wrapping_mul(0x9e37_79b1);
             self.shaped
                 .sort_unstable_by(|x, y| area(y).cmp(&area(x)).then(scatter(x).cmp(&scatter(y))));
-            for &(i, shape) in self.shaped.iter().take(MAX_GREY_TESTS) {
-                let b = &blobs[i as usize];
-                if let Some(levels) = self.levels_of(img, b.centroid(), &shape, global_threshold) {
-                    self.levelled.push((i, shape, levels));
-                    if self.levelled.len() == MAX_CANDIDATES {
-                        break;
-                    }
+        }
+        for &(i, shape) in self.shaped.iter().take(MAX_GREY_TESTS) {
+            let c = blobs[i as usize].centroid();
+            let along = (shape.cos, shape.sin);
+            if let Some(levels) =
+                self.levels_along(img, c, (shape.a, shape.b), along, global_threshold)
+            {
+                self.levelled.push((i, shape, levels));
+                if self.levelled.len() == MAX_CANDIDATES {
+                    break;
                 }
             }
+        }
+        if crowd {
             // Back to frame order, as below the caps.
             self.levelled.sort_unstable_by_key(|x| x.0);
         }
@@ -285,18 +284,6 @@ impl CandidateFilter {
             cos: c,
             sin: s,
         })
-    }
-
-    /// [`Self::levels`] of a shaped blob, with the cosine and sine its shape test took
-    /// (the same values `levels` would compute again).
-    fn levels_of(
-        &self,
-        img: &GrayView<'_>,
-        c: [f64; 2],
-        e: &Ellipse,
-        global_threshold: Option<u8>,
-    ) -> Option<(f64, f64)> {
-        self.levels_along(img, c, (e.a, e.b), (e.cos, e.sin), global_threshold)
     }
 
     /// The black-circle and white-surround tests of an ellipse centred on `c` with semi-axes
@@ -435,6 +422,51 @@ struct Sums {
 }
 
 impl Sums {
+    /// The candidate the sums measure, for a window centred on `c` sampled every `step`
+    /// pixels, with ink level `ink` (the paper level is the sums' own): `None` with fewer
+    /// than 3 dark pixels, no darkness, or a degenerate ellipse.
+    fn candidate(&self, c: [f64; 2], step: usize, ink: f64) -> Option<Candidate> {
+        let Sums {
+            paper,
+            sw,
+            swx,
+            swy,
+            n,
+            sx,
+            sy,
+            sxx,
+            syy,
+            sxy,
+            ..
+        } = *self;
+        if n < 3.0 || sw <= 0.0 {
+            return None;
+        }
+        let (mx, my) = (sx / n, sy / n);
+        let cell = (step * step) as f64;
+        let cov = [
+            sxx / n - mx * mx + cell / 12.0,
+            syy / n - my * my + cell / 12.0,
+            sxy / n - mx * my,
+        ];
+        let (l1, l2, ang) = eig_sym2(cov);
+        if !is_positive(l2) {
+            return None;
+        }
+        Some(Candidate {
+            center: [c[0] + swx / sw, c[1] + swy / sw],
+            cov,
+            darkness: sw * cell * (paper - ink),
+            area: n * cell,
+            major: 4.0 * l1.sqrt(),
+            minor: 4.0 * l2.sqrt(),
+            angle: ang,
+            ink,
+            paper,
+            refined: true,
+        })
+    }
+
     /// Adds the pixel of level `p` at (`dx`, `dy`) from the window's centre.
     #[inline(always)]
     fn add(&mut self, dx: f64, dy: f64, p: u8) {
@@ -523,8 +555,8 @@ pub fn refine(
         // The pixels a whole pixel inside both roots pass the window test whatever the
         // rounding (the quadratic is at most -qa there, where rounding moves it by 1e-15):
         // they are summed without it. Those outside are tested. The same pixels in the same
-        // order as testing every one, so the same sums to the bit; a third fewer
-        // instructions for the refinement of a crowded frame's candidates (callgrind).
+        // order as testing every one, so the same sums to the bit; 11 % fewer instructions
+        // in refinement on the hard set's slow frames (callgrind).
         let points = span.len().div_ceil(step);
         let grid = |x: f64| (x - first as f64) / step as f64;
         let inner_lo = ceil_usize(grid(lo + 2.0)).min(points);
@@ -560,45 +592,7 @@ pub fn refine(
             }
         }
     }
-    let Sums {
-        sw,
-        swx,
-        swy,
-        n,
-        sx,
-        sy,
-        sxx,
-        syy,
-        sxy,
-        ..
-    } = sums;
-    if n < 3.0 || sw <= 0.0 {
-        return None;
-    }
-    let (mx, my) = (sx / n, sy / n);
-    let cell = (step * step) as f64;
-    let cov = [
-        sxx / n - mx * mx + cell / 12.0,
-        syy / n - my * my + cell / 12.0,
-        sxy / n - mx * my,
-    ];
-    let (l1, l2, ang) = eig_sym2(cov);
-    if !is_positive(l2) {
-        return None;
-    }
-    let center = [c[0] + swx / sw, c[1] + swy / sw];
-    Some(Candidate {
-        center,
-        cov,
-        darkness: sw * cell * contrast,
-        area: n * cell,
-        major: 4.0 * l1.sqrt(),
-        minor: 4.0 * l2.sqrt(),
-        angle: ang,
-        ink,
-        paper,
-        refined: true,
-    })
+    sums.candidate(c, step, ink)
 }
 
 #[cfg(test)]
@@ -668,58 +662,15 @@ mod tests {
                 }
             }
         }
-        let Sums {
-            sw,
-            swx,
-            swy,
-            n,
-            sx,
-            sy,
-            sxx,
-            syy,
-            sxy,
-            ..
-        } = sums;
-        if n < 3.0 || sw <= 0.0 {
-            return None;
-        }
-        let (mx, my) = (sx / n, sy / n);
-        let cell = (step * step) as f64;
-        let cov = [
-            sxx / n - mx * mx + cell / 12.0,
-            syy / n - my * my + cell / 12.0,
-            sxy / n - mx * my,
-        ];
-        let (l1, l2, ang) = eig_sym2(cov);
-        if !is_positive(l2) {
-            return None;
-        }
-        Some(Candidate {
-            center: [c[0] + swx / sw, c[1] + swy / sw],
-            cov,
-            darkness: sw * cell * contrast,
-            area: n * cell,
-            major: 4.0 * l1.sqrt(),
-            minor: 4.0 * l2.sqrt(),
-            angle: ang,
-            ink,
-            paper,
-            refined: true,
-        })
+        sums.candidate(c, step, ink)
     }
 
     #[test]
     fn refine_equals_the_reference_to_the_bit() {
         // Fixed-seed random frames and windows: small and large (coarse grid), round and
         // flat, at every angle, inside the frame and cut by its edges.
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut rng = crate::testutil::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut unit = move || rng.unit();
         let (w, h) = (160, 120);
         let px: Vec<u8> = (0..w * h).map(|i| ((i * 7919) % 251) as u8).collect();
         let img = GrayView::new(&px, w, h).unwrap();

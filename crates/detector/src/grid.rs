@@ -3,8 +3,9 @@
 //!
 //! Recognition looks for a pair's partner within a few diameters of the larger circle and
 //! for each predicted circle within a small distance of the prediction. Scanning every
-//! candidate for each made those two loops a fifth of a crowded frame's instructions (256
-//! candidates: 65,000 pair tests and 1,000 per hypothesis). The grid hands back a superset
+//! candidate for each cost 256 x 256 pair tests and about 1,000 tests per hypothesis on a
+//! crowded frame; through the grid, recognition on the hard set's slow frames fell from 5.7
+//! to 3.8 M instructions a frame (callgrind, docs/detector.md "Worst case"). The grid hands back a superset
 //! of the candidates within a square (every candidate of the cells the square touches), and
 //! the callers apply their exact tests to it, so what they find does not change.
 //!
@@ -133,13 +134,8 @@ mod tests {
     fn near_is_a_superset_of_the_square_and_never_repeats() {
         // Fixed-seed centres over a frame and past its edges; every query's answer holds
         // each candidate within the square exactly once.
-        let mut state = 0x1234_5678_9abc_def1_u64;
-        let mut unit = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::testutil::XorShift(0x1234_5678_9abc_def1);
+        let mut unit = move || rng.unit();
         for (w, h) in [(640, 480), (9, 9000), (1, 1), (16384, 16384)] {
             let centres: Vec<[f64; 2]> = (0..300)
                 .map(|_| {

@@ -119,6 +119,25 @@ pub fn marker() -> Target {
         .with_ink(level(20))
 }
 
+/// A fixed-seed xorshift64 generator, for the tests that draw many floats (cheaper to read
+/// than a proptest strategy where the draws are windows and coordinates, not the input).
+pub struct XorShift(pub u64);
+
+impl XorShift {
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// A float in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
