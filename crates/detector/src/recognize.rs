@@ -82,6 +82,12 @@ pub struct Recognizer {
     partners: Vec<u32>,
     /// Scratch: the candidates near a predicted circle.
     pool: Vec<u32>,
+    /// Neighbouring points of `paper_grid` (indices), one grid step apart, built once.
+    paper_pairs: Vec<(u16, u16)>,
+    /// Scratch: the grey level at each point of `paper_grid` (NaN out of view).
+    paper_vals: Vec<f64>,
+    /// Scratch: the level differences of `paper_pairs`.
+    paper_diffs: Vec<f64>,
 }
 
 /// Per-frame verdicts of the classifier on the candidates.
@@ -172,7 +178,10 @@ impl Recognizer {
         }
         if self.paper_grid.is_empty() {
             let grid = &mut self.paper_grid;
-            for_each_paper_point(0.4, PAPER_CLEARANCE, |p| grid.push(p));
+            for_each_paper_point(PAPER_STEP, PAPER_CLEARANCE, |p| grid.push(p));
+            self.paper_pairs = paper_neighbours(grid);
+            self.paper_vals.reserve(grid.len());
+            self.paper_diffs.reserve(self.paper_pairs.len());
         }
         self.order.clear();
         self.order.extend(0..n as u32);
@@ -375,6 +384,13 @@ impl Recognizer {
             four_corner_test(&h)?;
         }
         let paper_frac = paper_evidence(img, &hom, &h, &edge, &self.paper_grid)?;
+        plain_paper(
+            img,
+            &hom,
+            &h,
+            (&self.paper_grid, &self.paper_pairs),
+            (&mut self.paper_vals, &mut self.paper_diffs),
+        )?;
         not_part_of_a_lattice(img, &hom, &h)?;
         not_in_a_crowd(cands, &hom, &h)?;
         if count == 4 {
@@ -923,6 +939,62 @@ fn paper_evidence(
     Some(grid_bright as f64 / grid_seen as f64)
 }
 
+/// Step, marker units, of the dense grid of paper points.
+const PAPER_STEP: f64 = 0.4;
+
+/// The pairs of `grid` points one [`PAPER_STEP`] apart along either axis (indices).
+fn paper_neighbours(grid: &[[f64; 2]]) -> Vec<(u16, u16)> {
+    let mut pairs = Vec::new();
+    for (i, p) in grid.iter().enumerate() {
+        for (j, q) in grid.iter().enumerate().skip(i + 1) {
+            let (dx, dy) = ((q[0] - p[0]).abs(), (q[1] - p[1]).abs());
+            let one = |d: f64| (d - PAPER_STEP).abs() < 1e-6;
+            if (one(dx) && dy < 1e-6) || (one(dy) && dx < 1e-6) {
+                pairs.push((i as u16, j as u16));
+            }
+        }
+    }
+    pairs
+}
+
+/// Most the median level difference between neighbouring paper points may be, as a
+/// fraction of the circles' contrast (paper minus ink). On the confident four-circle views
+/// of true markers it stays under 0.055 (`follower generalize --seed 79`: 464, blur,
+/// noise, JPEG, shadows and dark frames included) and 0.065 (eval-dev: 114); the foliage
+/// phantoms of seed 77 mostly measure over 0.12 (17 of 20). No setting was chosen on the
+/// default seed.
+const MAX_PAPER_ROUGHNESS: f64 = 0.12;
+
+/// The marker's paper is plain: neighbouring paper points differ by little next to the
+/// circles' contrast (texture, foliage, a printed pattern between four dark blobs do not).
+/// A shadow's edge, a gradient and noise move few neighbours' difference far: the median
+/// is kept.
+fn plain_paper(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+    (grid, pairs): (&[[f64; 2]], &[(u16, u16)]),
+    (vals, diffs): (&mut Vec<f64>, &mut Vec<f64>),
+) -> Option<()> {
+    vals.clear();
+    vals.extend(
+        grid.iter()
+            .map(|&p| sample_mapped(img, hom, p).unwrap_or(f64::NAN)),
+    );
+    diffs.clear();
+    diffs.extend(pairs.iter().filter_map(|&(a, b)| {
+        let d = (vals[a as usize] - vals[b as usize]).abs();
+        d.is_finite().then_some(d)
+    }));
+    if diffs.len() < 10 {
+        return Some(()); // too little paper in view to judge (the other tests still do)
+    }
+    let mid = diffs.len() / 2;
+    let (_, m, _) = diffs.select_nth_unstable_by(mid, f64::total_cmp);
+    let (ink, paper) = levels(h);
+    (*m <= MAX_PAPER_ROUGHNESS * (paper - ink).max(1.0)).then_some(())
+}
+
 /// With four circles the map is a homography, and perspective moves each ellipse's centre
 /// off the image of its circle's centre: takes that offset out of the measured centres and
 /// refits (twice: the offset depends on the map a little). Returns the refitted map; the
@@ -1271,6 +1343,46 @@ mod tests {
             assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
             if let Some(d) = found {
                 let c = at([4.0, 4.0]);
+                assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
+            }
+        }
+    }
+
+    /// The plain-paper test: the marker's paper given a texture of 4 px blocks, every one
+    /// still brighter than the paper test's level (ink 20, paper 220: 140), is refused once
+    /// the neighbouring points' median difference passes 0.12 of the contrast (24 levels);
+    /// a faint one (noise, JPEG blocks) is not.
+    #[test]
+    fn textured_paper_refuses_the_circles() {
+        let (scale, origin) = (10.0, [110.0, 70.0]);
+        for (amplitude, expect_found) in [(0.0, true), (8.0, true), (50.0, false)] {
+            let mut img = Sheet::new(320, 240, 90)
+                .placed(marker(), scale, origin)
+                .image();
+            let mut rng = crate::testutil::XorShift(0x5eed_1234);
+            let blocks: Vec<f64> = (0..80 * 60).map(|_| rng.unit() * 2.0 - 1.0).collect();
+            for y in 0..img.height {
+                for x in 0..img.width {
+                    let u = [
+                        (x as f64 - origin[0]) / scale,
+                        (y as f64 - origin[1]) / scale,
+                    ];
+                    let v = &mut img.data[y * img.width + x];
+                    if (0.0..8.0).contains(&u[0]) && (0.0..8.0).contains(&u[1]) && *v >= 200 {
+                        let t = blocks[(y / 4) * 80 + x / 4] * amplitude;
+                        *v = (f64::from(*v) + t).clamp(0.0, 255.0) as u8;
+                    }
+                }
+            }
+            let found = detect(&img);
+            assert_eq!(
+                found.is_some(),
+                expect_found,
+                "texture of +-{amplitude} levels"
+            );
+            if let Some(d) = found {
+                assert_eq!(d.fit, Fit::FourCircles);
+                let c = [origin[0] + 4.0 * scale, origin[1] + 4.0 * scale];
                 assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
             }
         }
