@@ -65,8 +65,8 @@ pub struct Recognizer {
     order: Vec<u32>,
     /// Per candidate: inverse square root of its covariance (whitening) and square root.
     whiten: Vec<Option<(M2, M2)>>,
-    /// Dense grid of paper points (marker units), built once.
-    paper_grid: Vec<[f64; 2]>,
+    /// Dense grid of paper points (marker units) and its scratch, built once.
+    paper: PaperGrid,
     /// Per candidate: its refined measurement, once computed this frame (`Some(None)`:
     /// refinement failed).
     refined: Vec<Option<Option<Candidate>>>,
@@ -82,12 +82,39 @@ pub struct Recognizer {
     partners: Vec<u32>,
     /// Scratch: the candidates near a predicted circle.
     pool: Vec<u32>,
-    /// Neighbouring points of `paper_grid` (indices), one grid step apart, built once.
-    paper_pairs: Vec<(u16, u16)>,
-    /// Scratch: the grey level at each point of `paper_grid` (NaN out of view).
-    paper_vals: Vec<f64>,
-    /// Scratch: the level differences of `paper_pairs`.
-    paper_diffs: Vec<f64>,
+}
+
+/// The dense grid of paper points [`paper_evidence`] samples, with its scratch buffers.
+#[derive(Clone, Debug, Default)]
+struct PaperGrid {
+    /// The points (marker units): [`PAPER_STEP`] apart, [`PAPER_CLEARANCE`] clear of the
+    /// circles.
+    points: Vec<[f64; 2]>,
+    /// Neighbouring points (indices), one step apart along either axis.
+    pairs: Vec<(u16, u16)>,
+    /// Scratch: the grey level at each point (NaN out of view).
+    levels: Vec<f64>,
+}
+
+impl PaperGrid {
+    /// Builds the grid, once; its buffers then keep their size.
+    fn ensure(&mut self) {
+        if !self.points.is_empty() {
+            return;
+        }
+        for_each_paper_point(PAPER_STEP, PAPER_CLEARANCE, |p| self.points.push(p));
+        let pts = &self.points;
+        for (i, p) in pts.iter().enumerate() {
+            for (j, q) in pts.iter().enumerate().skip(i + 1) {
+                let (dx, dy) = ((q[0] - p[0]).abs(), (q[1] - p[1]).abs());
+                let one = |d: f64| (d - PAPER_STEP).abs() < 1e-6;
+                if (one(dx) && dy < 1e-6) || (one(dy) && dx < 1e-6) {
+                    self.pairs.push((i as u16, j as u16));
+                }
+            }
+        }
+        self.levels.reserve(self.points.len());
+    }
 }
 
 /// Per-frame verdicts of the classifier on the candidates.
@@ -176,13 +203,7 @@ impl Recognizer {
         if n < 2 {
             return None;
         }
-        if self.paper_grid.is_empty() {
-            let grid = &mut self.paper_grid;
-            for_each_paper_point(PAPER_STEP, PAPER_CLEARANCE, |p| grid.push(p));
-            self.paper_pairs = paper_neighbours(grid);
-            self.paper_vals.reserve(grid.len());
-            self.paper_diffs.reserve(self.paper_pairs.len());
-        }
+        self.paper.ensure();
         self.order.clear();
         self.order.extend(0..n as u32);
         self.order
@@ -383,14 +404,7 @@ impl Recognizer {
         if count == 4 {
             four_corner_test(&h)?;
         }
-        let paper_frac = paper_evidence(img, &hom, &h, &edge, &self.paper_grid)?;
-        plain_paper(
-            img,
-            &hom,
-            &h,
-            (&self.paper_grid, &self.paper_pairs),
-            (&mut self.paper_vals, &mut self.paper_diffs),
-        )?;
+        let paper_frac = paper_evidence(img, &hom, &h, &edge, &mut self.paper)?;
         not_part_of_a_lattice(img, &hom, &h)?;
         not_in_a_crowd(cands, &hom, &h)?;
         if count == 4 {
@@ -889,15 +903,15 @@ fn four_corner_test(h: &Hypothesis) -> Option<()> {
 }
 
 /// The marker's ink must stand out from its paper, its paper points must be bright (the 13
-/// fixed points, then the dense `grid`, which also sees where the paper ends), and where the
-/// image edge hides circles the paper must reach that edge. Returns the bright fraction of
-/// the grid.
+/// fixed points, then the dense `grid`, which also sees where the paper ends), the paper
+/// must be plain ([`plain_paper`]), and where the image edge hides circles the paper must
+/// reach that edge. Returns the bright fraction of the grid.
 fn paper_evidence(
     img: &GrayView<'_>,
     hom: &[[f64; 3]; 3],
     h: &Hypothesis,
     edge: &EdgeView,
-    grid: &[[f64; 2]],
+    grid: &mut PaperGrid,
 ) -> Option<f64> {
     let count = h.count();
     let rel = h
@@ -911,15 +925,25 @@ fn paper_evidence(
         return None;
     }
     let need = if strong { 0.8 } else { 0.97 };
-    let (seen, bright) = paper_check(img, hom, h, &PAPER_POINTS)?;
+    let (seen, bright) = paper_check(h, &PAPER_POINTS, |_, p| sample_mapped(img, hom, p))?;
     if seen < 4 || (bright as f64) < need * seen as f64 {
         return None;
     }
-    let (grid_seen, grid_bright) = paper_check(img, hom, h, grid)?;
+    let levels = &mut grid.levels;
+    levels.clear();
+    levels.extend(
+        grid.points
+            .iter()
+            .map(|&p| sample_mapped(img, hom, p).unwrap_or(f64::NAN)),
+    );
+    let (grid_seen, grid_bright) = paper_check(h, &grid.points, |i, _| {
+        Some(levels[i]).filter(|v| !v.is_nan())
+    })?;
     let need = if count == 2 { 0.97 } else { 0.85 };
     if grid_seen < 20 || (grid_bright as f64) < need * grid_seen as f64 {
         return None;
     }
+    plain_paper(h, grid)?;
     // Circles hidden by the image edge: the paper must reach that edge, all the way from
     // every seen circle towards them, and along the edge itself.
     if edge.cut.iter().any(|&c| c) {
@@ -942,21 +966,6 @@ fn paper_evidence(
 /// Step, marker units, of the dense grid of paper points.
 const PAPER_STEP: f64 = 0.4;
 
-/// The pairs of `grid` points one [`PAPER_STEP`] apart along either axis (indices).
-fn paper_neighbours(grid: &[[f64; 2]]) -> Vec<(u16, u16)> {
-    let mut pairs = Vec::new();
-    for (i, p) in grid.iter().enumerate() {
-        for (j, q) in grid.iter().enumerate().skip(i + 1) {
-            let (dx, dy) = ((q[0] - p[0]).abs(), (q[1] - p[1]).abs());
-            let one = |d: f64| (d - PAPER_STEP).abs() < 1e-6;
-            if (one(dx) && dy < 1e-6) || (one(dy) && dx < 1e-6) {
-                pairs.push((i as u16, j as u16));
-            }
-        }
-    }
-    pairs
-}
-
 /// Most the median level difference between neighbouring paper points may be, as a
 /// fraction of the circles' contrast (paper minus ink). On the confident four-circle views
 /// of true markers it stays under 0.055 (`follower generalize --seed 79`: 464, blur,
@@ -968,31 +977,22 @@ const MAX_PAPER_ROUGHNESS: f64 = 0.12;
 /// The marker's paper is plain: neighbouring paper points differ by little next to the
 /// circles' contrast (texture, foliage, a printed pattern between four dark blobs do not).
 /// A shadow's edge, a gradient and noise move few neighbours' difference far: the median
-/// is kept.
-fn plain_paper(
-    img: &GrayView<'_>,
-    hom: &[[f64; 3]; 3],
-    h: &Hypothesis,
-    (grid, pairs): (&[[f64; 2]], &[(u16, u16)]),
-    (vals, diffs): (&mut Vec<f64>, &mut Vec<f64>),
-) -> Option<()> {
-    vals.clear();
-    vals.extend(
-        grid.iter()
-            .map(|&p| sample_mapped(img, hom, p).unwrap_or(f64::NAN)),
-    );
-    diffs.clear();
-    diffs.extend(pairs.iter().filter_map(|&(a, b)| {
-        let d = (vals[a as usize] - vals[b as usize]).abs();
-        d.is_finite().then_some(d)
-    }));
-    if diffs.len() < 10 {
-        return Some(()); // too little paper in view to judge (the other tests still do)
-    }
-    let mid = diffs.len() / 2;
-    let (_, m, _) = diffs.select_nth_unstable_by(mid, f64::total_cmp);
+/// is kept. Judges the levels [`paper_evidence`] left in `grid.levels`: the median is at
+/// most the limit exactly when more than half the differences are, which one pass counts
+/// (no sort).
+fn plain_paper(h: &Hypothesis, grid: &PaperGrid) -> Option<()> {
     let (ink, paper) = levels(h);
-    (*m <= MAX_PAPER_ROUGHNESS * (paper - ink).max(1.0)).then_some(())
+    let limit = MAX_PAPER_ROUGHNESS * (paper - ink).max(1.0);
+    let (mut n, mut within) = (0usize, 0usize);
+    for &(a, b) in &grid.pairs {
+        let d = (grid.levels[a as usize] - grid.levels[b as usize]).abs();
+        if d.is_finite() {
+            n += 1;
+            within += usize::from(d <= limit);
+        }
+    }
+    // Too little paper in view to judge: the other tests still do.
+    (n < 10 || within > n / 2).then_some(())
 }
 
 /// With four circles the map is a homography, and perspective moves each ellipse's centre
@@ -1087,13 +1087,13 @@ fn pair_affine(
     }
 }
 
-/// Counts the paper points (marker units) that fall in the image and those that are bright.
-/// `None` if the hypothesis has no circle.
+/// Counts the paper points (marker units) that fall in the image and those that are bright;
+/// `level_at(i, point)` is the grey level of the `i`-th point, `None` out of view. `None` if
+/// the hypothesis has no circle.
 fn paper_check(
-    img: &GrayView<'_>,
-    hom: &[[f64; 3]; 3],
     h: &Hypothesis,
     points: &[[f64; 2]],
+    mut level_at: impl FnMut(usize, [f64; 2]) -> Option<f64>,
 ) -> Option<(usize, usize)> {
     // Bright means above 60% of the way from the nearest seen circle's ink to its paper.
     // When the circles' paper levels differ much (a shadow across the marker, which darkens
@@ -1109,8 +1109,8 @@ fn paper_check(
     }
     let shadowed = pmax > 1.3 * pmin;
     let (mut seen, mut bright) = (0, 0);
-    for &p in points {
-        let Some(v) = sample_mapped(img, hom, p) else {
+    for (i, &p) in points.iter().enumerate() {
+        let Some(v) = level_at(i, p) else {
             continue;
         };
         let level = if shadowed {
