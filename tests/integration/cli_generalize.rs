@@ -1,5 +1,5 @@
 //! `follower generalize`: the quick mode on a tiny budget prints one JSON object of the
-//! documented shape (curves per axis with their bins, control, hard, the negatives by kind
+//! documented shape (curves per axis with their bins, control, hard, cut, the negatives by kind
 //! with their listing, the ten confidence bins), finds every clean large frontal marker of
 //! the control bin, and writes the SVG plots.
 
@@ -16,6 +16,8 @@ fn quick_generalize_reports_the_documented_shape() {
         "1".as_ref(),
         "--hard".as_ref(),
         "2".as_ref(),
+        "--cut".as_ref(),
+        "3".as_ref(),
         "--negatives".as_ref(),
         "13".as_ref(),
         "--jobs".as_ref(),
@@ -45,6 +47,14 @@ fn quick_generalize_reports_the_documented_shape() {
     assert_eq!(control["detected"], control["frames"], "{control}");
     assert_eq!(control["false_alarms"], 0);
     assert_eq!(r["hard"]["frames"], 2);
+    // Cut frames: every one placed (two or three circles in view); misses list their count.
+    assert_eq!(r["cut"]["frames"], 3, "{}", r["cut"]);
+    for m in r["misses"].as_array().unwrap() {
+        if m["frame"].as_str().unwrap().starts_with("cut/") {
+            let n = m["params"]["circles_in_view"].as_u64().unwrap();
+            assert!((2..=3).contains(&n), "{m}");
+        }
+    }
     let neg = &r["negatives"];
     assert_eq!(neg["by_kind"].as_array().unwrap().len(), 13);
     assert_eq!(

@@ -11,7 +11,9 @@
 //!   blur 0-20 px, the light left in a hard shadow across the marker 1.0-0.2, exposure gain
 //!   0.1-4, tilt 0-70 deg, TL diameter 6-120 px), `--frames-per-bin` frames per bin;
 //! * a control bin (large frontal markers, clean) and the "hard" figure (size, tilt and blur
-//!   drawn at random together over their full ranges, as eval-dev's hard frames);
+//!   drawn at random together over their full ranges, as eval-dev's hard frames), and the
+//!   "cut" figure (`--cut` markers across the image edge, two or three circles in view, as a
+//!   marker leaving the view is seen);
 //! * the negative corpus: `--negatives` marker-free frames over 13 kinds (lattices, panels,
 //!   polka dots, text, foliage, five decoy prints, plain clutter or photographs) under the
 //!   same degradations, with every false alarm listed (id, what the frame holds, confidence);
@@ -42,7 +44,7 @@ use serde::Serialize;
 
 use crate::error::CliError;
 use crate::output::round;
-use scenes::{Axis, Frame, Params, Photos, NEGATIVE_KINDS};
+use scenes::{Axis, Frame, Params, Photos, Profile, NEGATIVE_KINDS};
 
 /// The default seed: no detector setting is ever tuned on the frames it gives.
 pub const DEFAULT_SEED: u64 = 1_515_015;
@@ -50,6 +52,8 @@ pub const DEFAULT_SEED: u64 = 1_515_015;
 /// Frames per curve bin, hard frames and negatives: the full run and `--quick`.
 const FULL: (usize, usize, usize) = (40, 400, 5200);
 const QUICK: (usize, usize, usize) = (8, 60, 390);
+/// Frames of the cut profile: the full run and `--quick`.
+const CUT: (usize, usize) = (400, 60);
 /// Control frames (large, frontal, clean) per run.
 const CONTROL: (usize, usize) = (40, 10);
 /// Photographs are scaled to at most this side when loaded (a crop is then stretched to
@@ -77,8 +81,8 @@ pub struct GeneralizeArgs {
     /// tuned on it).
     #[arg(long, default_value_t = DEFAULT_SEED)]
     pub seed: u64,
-    /// The short run (8 frames per bin, 60 hard frames, 390 negatives) instead of the full one
-    /// (40, 400, 5200).
+    /// The short run (8 frames per bin, 60 hard frames, 60 cut, 390 negatives) instead of the
+    /// full one (40, 400, 400, 5200).
     #[arg(long)]
     pub quick: bool,
     /// Frames per curve bin [default: 40, 8 with --quick].
@@ -87,6 +91,10 @@ pub struct GeneralizeArgs {
     /// Frames of the combined "hard" profile [default: 400, 60 with --quick].
     #[arg(long, value_name = "N")]
     pub hard: Option<usize>,
+    /// Frames of the "cut" profile: the marker across the image edge, two or three of its
+    /// circles in view [default: 400, 60 with --quick].
+    #[arg(long, value_name = "N")]
+    pub cut: Option<usize>,
     /// Marker-free frames, spread evenly over the 13 kinds [default: 5200, 390 with --quick].
     #[arg(long, value_name = "N")]
     pub negatives: Option<usize>,
@@ -148,6 +156,7 @@ enum Job {
     Curve { axis: usize, bin: usize, k: usize },
     Control { k: usize },
     Hard { k: usize },
+    Cut { k: usize },
     Negative { kind: usize, k: usize },
 }
 
@@ -157,6 +166,7 @@ impl Job {
             Job::Curve { axis, bin, k } => format!("{}/{bin}/{k}", Axis::ALL[axis].name()),
             Job::Control { k } => format!("control/{k}"),
             Job::Hard { k } => format!("hard/{k}"),
+            Job::Cut { k } => format!("cut/{k}"),
             Job::Negative { kind, k } => format!("neg/{}/{k}", NEGATIVE_KINDS[kind]),
         }
     }
@@ -255,6 +265,7 @@ struct Report<'a> {
     curves: Vec<CurveOut>,
     control: Total,
     hard: Total,
+    cut: Total,
     negatives: NegativesOut<'a>,
     calibration: Vec<CalOut>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -395,17 +406,11 @@ fn score(
         Job::Curve { axis, bin, .. } => {
             let a = Axis::ALL[axis];
             let e = a.edges();
-            scenes::positive(
-                seed,
-                &id,
-                Some((a, e[bin], e[bin + 1])),
-                false,
-                false,
-                photos,
-            )
+            scenes::positive(seed, &id, Profile::Curve(a, e[bin], e[bin + 1]), photos)
         }
-        Job::Control { .. } => scenes::positive(seed, &id, None, false, true, photos),
-        Job::Hard { .. } => scenes::positive(seed, &id, None, true, false, photos),
+        Job::Control { .. } => scenes::positive(seed, &id, Profile::Control, photos),
+        Job::Hard { .. } => scenes::positive(seed, &id, Profile::Hard, photos),
+        Job::Cut { .. } => scenes::positive(seed, &id, Profile::Cut, photos),
         Job::Negative { kind, .. } => {
             scenes::negative(seed, &id, NEGATIVE_KINDS[kind], photos, &text_page)
         }
@@ -506,6 +511,8 @@ pub fn run(args: &GeneralizeArgs) -> Result<(), CliError> {
     }
     jobs.extend((0..control_n).map(|k| Job::Control { k }));
     jobs.extend((0..hard_n).map(|k| Job::Hard { k }));
+    let cut_n = args.cut.unwrap_or(if args.quick { CUT.1 } else { CUT.0 });
+    jobs.extend((0..cut_n).map(|k| Job::Cut { k }));
     let kinds = NEGATIVE_KINDS.len();
     jobs.extend((0..neg_n).map(|i| Job::Negative {
         kind: i % kinds,
@@ -638,6 +645,7 @@ pub fn run(args: &GeneralizeArgs) -> Result<(), CliError> {
     };
     let control = total(&|j| matches!(j, Job::Control { .. }));
     let hard = total(&|j| matches!(j, Job::Hard { .. }));
+    let cut = total(&|j| matches!(j, Job::Cut { .. }));
 
     // Negatives.
     let negs: Vec<&Outcome> = outcomes
@@ -704,6 +712,7 @@ pub fn run(args: &GeneralizeArgs) -> Result<(), CliError> {
         curves,
         control,
         hard,
+        cut,
         negatives: NegativesOut {
             frames: negs.len(),
             false_alarms: alarms.len(),
@@ -805,6 +814,7 @@ fn print_tables(r: &Report, frames: usize, skipped: usize, threads: usize, secon
     for (name, t) in [
         ("control (large, frontal, clean)", &r.control),
         ("hard (size, tilt, blur at random)", &r.hard),
+        ("cut (by the image edge, 2-3 circles in view)", &r.cut),
     ] {
         eprintln!(
             "| {name} | {}/{} | {} | {} |",

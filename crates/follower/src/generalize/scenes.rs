@@ -2,8 +2,9 @@
 //! alone (so a frame listed as a miss or a false alarm renders again, identically, from its id
 //! and the seed, whatever the budget).
 //!
-//! Positives put the genuine marker fully in view at a random place and orientation over
-//! clutter or a photograph, under mild random conditions (below), with one condition set from
+//! Positives put the genuine marker fully in view (the cut profile: across the image edge,
+//! two or three circles in view) at a random place and orientation over clutter or a
+//! photograph, under mild random conditions (below), with one condition set from
 //! the frame's curve bin. Negatives hold no marker: dot lattices, perforated panels, polka
 //! dots, text, foliage, the decoy prints and plain clutter or photographs, under the mild
 //! conditions and, each with probability 1/4, the curves' full ranges of motion blur, exposure
@@ -126,6 +127,9 @@ pub struct Params {
     /// Paper margin, units.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin_units: Option<f64>,
+    /// Circles wholly in view, where the marker is cut by the image edge.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub circles_in_view: Option<usize>,
     /// Motion blur length (px) and direction.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub blur: Option<[f64; 2]>,
@@ -289,13 +293,15 @@ fn yaw_pitch(tilt: f64, azimuth: f64) -> (f64, f64) {
 /// `target` (in the marker's 8 x 8 frame, 12 mm units) placed fully in view with the
 /// marker's TL circle at about `tl_px` and tilt `tilt`, or `None` if 40 random places all
 /// fail. Records the pose in `p`; returns the placed target and the marker's truth at its
-/// pose (centre, TL diameter).
+/// pose (centre, TL diameter). With `cut`, placed instead across the image's edge, with two
+/// or three of its circles wholly in view and the others cut or outside (its centre up to a
+/// quarter of the frame beyond the edge), as a marker leaving the view is seen.
 fn place(
     rng: &mut Pcg64,
     cam: &Camera,
     target: &Target,
-    tl_px: f64,
-    tilt: f64,
+    (tl_px, tilt): (f64, f64),
+    cut: bool,
     p: &mut Params,
 ) -> Option<(PlacedTarget, [f64; 2], f64)> {
     let (yaw, pitch) = yaw_pitch(tilt, rng.gen_range(0.0..360.0));
@@ -306,9 +312,16 @@ fn place(
         rng.gen_range(0.3..2.0)
     };
     let unit_m = 0.012;
-    for _ in 0..40 {
-        let u = rng.gen_range(0.0..cam.width as f64);
-        let v = rng.gen_range(0.0..cam.height as f64);
+    let (w, h) = (cam.width as f64, cam.height as f64);
+    for _ in 0..if cut { 200 } else { 40 } {
+        let (u, v) = if cut {
+            (
+                rng.gen_range(-0.25 * w..1.25 * w),
+                rng.gen_range(-0.25 * h..1.25 * h),
+            )
+        } else {
+            (rng.gen_range(0.0..w), rng.gen_range(0.0..h))
+        };
         let at = |d: f64| {
             MarkerPose::at_pixel(cam, d, u, v)
                 .yaw(yaw)
@@ -337,7 +350,13 @@ fn place(
                     })
             })
         };
-        if !(truth.all_visible && corners_in) {
+        let in_view = truth.circles.iter().filter(|c| c.visible).count();
+        let placed_well = if cut {
+            (2..=3).contains(&in_view)
+        } else {
+            truth.all_visible && corners_in
+        };
+        if !placed_well {
             continue;
         }
         let tl = truth.circles[0].diameter_px;
@@ -347,22 +366,34 @@ fn place(
         p.distance_m = Some(r3(d));
         p.center_px = Some([r3(truth.center_px[0]), r3(truth.center_px[1])]);
         p.margin_units = Some(r3(margin));
+        p.circles_in_view = cut.then_some(in_view);
         return Some((placed, truth.center_px, tl));
     }
     None
 }
 
-/// A positive frame: `axis` (if any) drawn within `lo..hi`, everything else mild; `clean`
-/// makes the control frame instead (a large frontal marker, TL 40-80 px, tilt under 10 deg,
-/// over clutter, no blur, gain 1, read noise 1 level).
-pub fn positive(
-    seed: u64,
-    id: &str,
-    axis: Option<(Axis, f64, f64)>,
-    combined: bool,
-    clean: bool,
-    photos: &Photos,
-) -> Option<Frame> {
+/// Which positive frame to make.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Profile {
+    /// A curve's bin: the axis' condition drawn within `lo..hi`, everything else mild.
+    Curve(Axis, f64, f64),
+    /// The control frame: a large frontal marker, TL 40-80 px, tilt under 10 deg, over
+    /// clutter, no blur, gain 1, read noise 1 level.
+    Control,
+    /// eval-dev's hard profile: size, tilt and blur over their full ranges at once.
+    Hard,
+    /// The marker cut by the image edge (two or three circles in view), mild conditions.
+    Cut,
+}
+
+/// A positive frame of `profile`.
+pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Option<Frame> {
+    let clean = profile == Profile::Control;
+    let combined = profile == Profile::Hard;
+    let axis = match profile {
+        Profile::Curve(a, lo, hi) => Some((a, lo, hi)),
+        _ => None,
+    };
     let cam = Camera::default();
     let mut rng = rng_for(seed, id);
     let mut p = Params::default();
@@ -407,7 +438,9 @@ pub fn positive(
             Axis::Shadow => shadow = Some(x),
         }
     }
-    let (placed, center, tl_true) = place(&mut rng, &cam, &Target::marker(), tl, tilt, &mut p)?;
+    let cut = profile == Profile::Cut;
+    let (placed, center, tl_true) =
+        place(&mut rng, &cam, &Target::marker(), (tl, tilt), cut, &mut p)?;
     if let Some(factor) = shadow {
         // Through the marker: within 1.5 units of its centre (TL diameter = 3 units).
         let off = tl_true / 2.0;
@@ -625,7 +658,7 @@ pub fn negative(
             let (t, label) = decoy(kind, &mut rng);
             let tl = log_uniform(&mut rng, 8.0, 90.0);
             let tilt = rng.gen_range(0.0..60.0);
-            let (placed, _, _) = place(&mut rng, &cam, &t, tl, tilt, &mut p)?;
+            let (placed, _, _) = place(&mut rng, &cam, &t, (tl, tilt), false, &mut p)?;
             p.target = Some(label);
             p.center_px = None;
             target = Some(placed);
@@ -688,46 +721,41 @@ mod tests {
     #[test]
     fn frames_are_functions_of_their_id() {
         let none = Photos { images: Vec::new() };
-        let a = positive(
-            5,
-            "blur/2/3",
-            Some((Axis::Blur, 4.0, 6.0)),
-            false,
-            false,
-            &none,
-        );
-        let b = positive(
-            5,
-            "blur/2/3",
-            Some((Axis::Blur, 4.0, 6.0)),
-            false,
-            false,
-            &none,
-        );
+        let blur = Profile::Curve(Axis::Blur, 4.0, 6.0);
+        let a = positive(5, "blur/2/3", blur, &none);
+        let b = positive(5, "blur/2/3", blur, &none);
         let (a, b) = (a.unwrap(), b.unwrap());
         assert_eq!(a.scene, b.scene);
         let len = a.params.blur.unwrap()[0];
         assert!((4.0..6.0).contains(&len), "{len}");
-        let c = positive(
-            6,
-            "blur/2/3",
-            Some((Axis::Blur, 4.0, 6.0)),
-            false,
-            false,
-            &none,
-        );
+        let c = positive(6, "blur/2/3", blur, &none);
         assert_ne!(a.scene, c.unwrap().scene);
         // The size axis sets the TL diameter within a few percent (perspective).
-        let f = positive(
-            5,
-            "size/0",
-            Some((Axis::Size, 100.0, 100.0)),
-            false,
-            false,
-            &none,
-        );
+        let f = positive(5, "size/0", Profile::Curve(Axis::Size, 100.0, 100.0), &none);
         let tl = f.unwrap().truth.unwrap().1;
         assert!((tl - 100.0).abs() < 5.0, "{tl}");
+    }
+
+    /// The cut profile's marker crosses the image edge: two or three circles wholly in view,
+    /// the others not.
+    #[test]
+    fn cut_frames_show_two_or_three_circles() {
+        let none = Photos { images: Vec::new() };
+        let mut made = 0;
+        for k in 0..20 {
+            let Some(f) = positive(9, &format!("cut/{k}"), Profile::Cut, &none) else {
+                continue;
+            };
+            made += 1;
+            let truth = f.scene.truth();
+            let marker = truth.first().expect("the marker's truth");
+            let in_view = marker.circles.iter().filter(|c| c.visible).count();
+            assert!(
+                (2..=3).contains(&in_view),
+                "cut/{k}: {in_view} circles in view"
+            );
+        }
+        assert!(made >= 18, "only {made} of 20 cut frames placed");
     }
 
     #[test]
