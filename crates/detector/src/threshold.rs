@@ -1,6 +1,6 @@
 //! Binarisation: which pixels are dark enough to belong to a black circle.
 //!
-//! Two methods (see [`ThresholdMode`](crate::ThresholdMode)):
+//! Two methods (see [`ThresholdMode`]):
 //!
 //! * **Otsu** (the thesis' `seed` mode): one global threshold from the histogram, taken on
 //!   every second pixel of every second row (the histogram's shape, and so Otsu's threshold,

@@ -126,7 +126,7 @@ fn scan_start(jpeg: &[u8]) -> Result<(usize, bool), WebError> {
 }
 
 /// The camera's JPEG `jpeg` as a browser can show it: as it is when it carries Huffman
-/// tables before its scan, else with the standard tables ([`STANDARD_DHT`]) inserted right
+/// tables before its scan, else with the standard tables (ITU T.81 Annex K.3) inserted right
 /// before the scan. A stream whose header cannot be walked is a
 /// [`WebError::CameraJpeg`] (the capture side decoded it, so that would be a camera whose
 /// JPEG our walk misreads: the stream then falls back to encoding the grey frame).
