@@ -406,7 +406,7 @@ impl Recognizer {
         }
         let paper_frac = paper_evidence(img, &hom, &h, &edge, &mut self.paper)?;
         not_part_of_a_lattice(img, &hom, &h)?;
-        not_in_a_crowd(cands, &hom, &h)?;
+        not_in_a_crowd(cands, &hom, &h, (img.width() as f64, img.height() as f64))?;
         if count == 4 {
             hom = correct_perspective(&mut h, hom)?;
         }
@@ -759,8 +759,36 @@ const CROWD_DIAMETER: (f64, f64) = (1.0, 4.0);
 /// A square lattice in view puts 12 in the band, a hexagonal one about 10. Real clutter puts
 /// fewer: the most seen round a true marker in the development frames is 6 (letters of a
 /// printed box the marker lies on), so the limit stays at 6, not lower; at 4 it would take
-/// away 60 % of the lattice phantoms, and those markers with them.
+/// away 60 % of the lattice phantoms, and those markers with them. Where the image edge cuts
+/// the band, the limit is this share of it (rounded up) for the share in view: a pattern's
+/// cell at the edge shows only part of its crowd.
 const MAX_CROWD: usize = 6;
+
+/// The share of the band round the paper ([`not_in_a_crowd`]'s, `lo..hi` marker units,
+/// sampled at the centres of its 1-unit cells) that `hom` puts inside the image, in front
+/// of the camera (the side of the plane's vanishing line the marker's centre is on).
+fn band_in_view(hom: &[[f64; 3]; 3], (lo, hi): (f64, f64), (width, height): (f64, f64)) -> f64 {
+    let depth = |u: [f64; 2]| hom[2][0] * u[0] + hom[2][1] * u[1] + hom[2][2];
+    let front = depth(crate::marker::MARKER_CENTER).signum();
+    let paper = 0.0..=crate::marker::MARKER_SIDE_UNITS;
+    let (mut cells, mut seen) = (0usize, 0usize);
+    let n = (hi - lo).round() as usize;
+    for iy in 0..n {
+        for ix in 0..n {
+            let u = [lo + 0.5 + ix as f64, lo + 0.5 + iy as f64];
+            if paper.contains(&u[0]) && paper.contains(&u[1]) {
+                continue;
+            }
+            cells += 1;
+            let q = apply_h(hom, u);
+            let inside = (0.0..=width).contains(&q[0]) && (0.0..=height).contains(&q[1]);
+            if depth(u).signum() == front && inside {
+                seen += 1;
+            }
+        }
+    }
+    seen as f64 / cells.max(1) as f64
+}
 
 /// Refuses circles that sit in a crowd of dots like them: the candidates (other than the
 /// circles taken) whose centres map into the band [`CROWD_REACH`] units wide round the
@@ -768,8 +796,15 @@ const MAX_CROWD: usize = 6;
 /// test ([`not_part_of_a_lattice`]) for patterns that are not regular, polka dots whose
 /// places and sizes are jittered: it asks where the dots are, not whether they are where a
 /// lattice would put them. Candidates the map sends beyond the horizon (the other side of
-/// the plane's vanishing line) are not on the marker's plane and do not count.
-fn not_in_a_crowd(cands: &[Candidate], hom: &[[f64; 3]; 3], h: &Hypothesis) -> Option<()> {
+/// the plane's vanishing line) are not on the marker's plane and do not count. `size` is the
+/// image's (width, height): where its edge cuts the band, the limit shrinks with the share
+/// in view ([`MAX_CROWD`]).
+fn not_in_a_crowd(
+    cands: &[Candidate],
+    hom: &[[f64; 3]; 3],
+    h: &Hypothesis,
+    size: (f64, f64),
+) -> Option<()> {
     let inv = invert3(hom)?;
     let w = |p: P2| inv[2][0] * p[0] + inv[2][1] * p[1] + inv[2][2];
     let side = w(apply_h(hom, crate::marker::MARKER_CENTER)).signum();
@@ -797,7 +832,11 @@ fn not_in_a_crowd(cands: &[Candidate], hom: &[[f64; 3]; 3], h: &Hypothesis) -> O
         }
         crowd += 1;
     }
-    (crowd <= MAX_CROWD).then_some(())
+    if crowd == 0 {
+        return Some(());
+    }
+    let limit = (MAX_CROWD as f64 * band_in_view(hom, (lo, hi), size)).ceil() as usize;
+    (crowd <= limit.min(MAX_CROWD)).then_some(())
 }
 
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective
@@ -1342,6 +1381,40 @@ mod tests {
             let found = det.detect(&img.view());
             assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
             if let Some(d) = found {
+                let c = at([4.0, 4.0]);
+                assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
+            }
+        }
+    }
+
+    /// The crowd test at the image edge: a marker whose band reaches out of the image (its
+    /// corner 4 px from the left edge: the band's two left columns of cells, 28 of its 132,
+    /// are outside, so the limit is ceil(6 x 104 / 132) = 5) is refused from six dots on,
+    /// which a marker in full view keeps.
+    #[test]
+    fn a_crowd_at_the_image_edge_counts_for_the_band_in_view() {
+        let (scale, origin) = (8.0, [4.0, 80.0]);
+        let at = |u: [f64; 2]| [origin[0] + scale * u[0], origin[1] + scale * u[1]];
+        // In the band's part in view, clear of the places a lattice would continue.
+        let band = [
+            [10.0, 4.0],
+            [4.0, -2.0],
+            [4.0, 10.0],
+            [10.0, -2.0],
+            [10.0, 10.0],
+            [7.5, 10.0],
+        ];
+        for (n, expect_found) in [(0, true), (5, true), (6, false)] {
+            let dots: Vec<_> = band[..n].iter().map(|&u| (at(u), 2.0 * scale)).collect();
+            let img = Sheet::new(360, 260, 90)
+                .paper([0.0, 0.0, 360.0, 260.0], 220, &dots, 20)
+                .placed(marker(), scale, origin)
+                .image();
+            let mut det = Detector::new(DetectorConfig::default()).expect("defaults validate");
+            let found = det.detect(&img.view());
+            assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
+            if let Some(d) = found {
+                assert_eq!(d.fit, Fit::FourCircles);
                 let c = at([4.0, 4.0]);
                 assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
             }
