@@ -835,8 +835,9 @@ fn not_in_a_crowd(
     if crowd == 0 {
         return Some(());
     }
+    // At most MAX_CROWD: the share is at most 1.
     let limit = (MAX_CROWD as f64 * band_in_view(hom, (lo, hi), size)).ceil() as usize;
-    (crowd <= limit.min(MAX_CROWD)).then_some(())
+    (crowd <= limit).then_some(())
 }
 
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective
@@ -1372,19 +1373,29 @@ mod tests {
             [-2.0, 10.0],
         ];
         for (n, expect_found) in [(0, true), (6, true), (7, false), (8, false)] {
-            let dots: Vec<_> = band[..n].iter().map(|&u| (at(u), 2.0 * scale)).collect();
-            let img = Sheet::new(360, 260, 90)
-                .paper([0.0, 0.0, 360.0, 260.0], 220, &dots, 20)
-                .placed(marker(), scale, origin)
-                .image();
-            let mut det = Detector::new(DetectorConfig::default()).expect("defaults validate");
-            let found = det.detect(&img.view());
+            let found = marker_among_dots((scale, origin), &band[..n]);
             assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
             if let Some(d) = found {
                 let c = at([4.0, 4.0]);
                 assert!((d.center_px[0] - c[0]).hypot(d.center_px[1] - c[1]) < 0.5);
             }
         }
+    }
+
+    /// The marker at `scale` px per unit, its corner (unit (0, 0)) at pixel `origin`, on a
+    /// 360 x 260 sheet of paper 220 with dots of ink 20, 2 units across, at `dots` (marker
+    /// units): what the detector finds.
+    fn marker_among_dots(
+        (scale, origin): (f64, [f64; 2]),
+        dots: &[[f64; 2]],
+    ) -> Option<crate::Detection> {
+        let at = |u: [f64; 2]| [origin[0] + scale * u[0], origin[1] + scale * u[1]];
+        let dots: Vec<_> = dots.iter().map(|&u| (at(u), 2.0 * scale)).collect();
+        let img = Sheet::new(360, 260, 90)
+            .paper([0.0, 0.0, 360.0, 260.0], 220, &dots, 20)
+            .placed(marker(), scale, origin)
+            .image();
+        detect(&img)
     }
 
     /// The crowd test at the image edge: a marker whose band reaches out of the image (its
@@ -1405,13 +1416,7 @@ mod tests {
             [7.5, 10.0],
         ];
         for (n, expect_found) in [(0, true), (5, true), (6, false)] {
-            let dots: Vec<_> = band[..n].iter().map(|&u| (at(u), 2.0 * scale)).collect();
-            let img = Sheet::new(360, 260, 90)
-                .paper([0.0, 0.0, 360.0, 260.0], 220, &dots, 20)
-                .placed(marker(), scale, origin)
-                .image();
-            let mut det = Detector::new(DetectorConfig::default()).expect("defaults validate");
-            let found = det.detect(&img.view());
+            let found = marker_among_dots((scale, origin), &band[..n]);
             assert_eq!(found.is_some(), expect_found, "{n} dots round the paper");
             if let Some(d) = found {
                 assert_eq!(d.fit, Fit::FourCircles);

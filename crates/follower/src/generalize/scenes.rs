@@ -291,8 +291,8 @@ fn yaw_pitch(tilt: f64, azimuth: f64) -> (f64, f64) {
 }
 
 /// `target` (in the marker's 8 x 8 frame, 12 mm units) placed fully in view with the
-/// marker's TL circle at about `tl_px` and tilt `tilt`, or `None` if 40 random places all
-/// fail. Records the pose in `p`; returns the placed target and the marker's truth at its
+/// marker's TL circle at about `tl_px` and tilt `tilt`, or `None` if 40 random places (200
+/// with `cut`) all fail. Records the pose in `p`; returns the placed target and the marker's truth at its
 /// pose (centre, TL diameter). With `cut`, placed instead across the image's edge, with two
 /// or three of its circles wholly in view and the others cut or outside (its centre up to a
 /// quarter of the frame beyond the edge), as a marker leaving the view is seen.
@@ -338,7 +338,7 @@ fn place(
         let truth = marker.first()?;
         // The paper (with its margin) in view too: its corners inside the frame.
         let placed = PlacedTarget::new(target.clone().with_margin(margin), at(d), unit_m);
-        let corners_in = {
+        let corners_in = || {
             let [x0, y0, x1, y1] = placed.target.paper_rect();
             [[x0, y0], [x1, y0], [x1, y1], [x0, y1]].iter().all(|&c| {
                 cam.project(placed.point_m(&placed.pose, c))
@@ -354,7 +354,7 @@ fn place(
         let placed_well = if cut {
             (2..=3).contains(&in_view)
         } else {
-            truth.all_visible && corners_in
+            truth.all_visible && corners_in()
         };
         if !placed_well {
             continue;
@@ -388,8 +388,11 @@ pub enum Profile {
 
 /// A positive frame of `profile`.
 pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Option<Frame> {
-    let clean = profile == Profile::Control;
-    let combined = profile == Profile::Hard;
+    let (clean, combined, cut) = (
+        profile == Profile::Control,
+        profile == Profile::Hard,
+        profile == Profile::Cut,
+    );
     let axis = match profile {
         Profile::Curve(a, lo, hi) => Some((a, lo, hi)),
         _ => None,
@@ -438,7 +441,6 @@ pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Optio
             Axis::Shadow => shadow = Some(x),
         }
     }
-    let cut = profile == Profile::Cut;
     let (placed, center, tl_true) =
         place(&mut rng, &cam, &Target::marker(), (tl, tilt), cut, &mut p)?;
     if let Some(factor) = shadow {
