@@ -1009,9 +1009,9 @@ const PAPER_STEP: f64 = 0.4;
 /// Most the median level difference between neighbouring paper points may be, as a
 /// fraction of the circles' contrast (paper minus ink). On the confident four-circle views
 /// of true markers it stays under 0.055 (`follower generalize --seed 79`: 464, blur,
-/// noise, JPEG, shadows and dark frames included) and 0.065 (eval-dev: 114); the foliage
-/// phantoms of seed 77 mostly measure over 0.12 (17 of 20). No setting was chosen on the
-/// default seed.
+/// noise, JPEG, shadows and dark frames included) and 0.065 (eval-dev: 114); behind 17 of
+/// seed 77's 20 foliage phantoms, the roughest hypothesis that passed measured over 0.12.
+/// No setting was chosen on the default seed.
 const MAX_PAPER_ROUGHNESS: f64 = 0.12;
 
 /// The marker's paper is plain: neighbouring paper points differ by little next to the
