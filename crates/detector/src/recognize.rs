@@ -858,8 +858,9 @@ fn two_circle_evidence(h: &Hypothesis, large: Role, small: Role) -> Option<()> {
 }
 
 /// Checks that the marker is not too small to have been seen, that every circle's size
-/// agrees with one scale and that its ellipse has the shape the map predicts. Returns the
-/// largest size deviation as a fraction of its tolerance.
+/// agrees with one scale and that its ellipse has the shape the map predicts, but for the
+/// stretch one motion blur gives all the circles. Returns the largest size deviation as a
+/// fraction of its tolerance.
 fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -> Option<f64> {
     let count = h.count();
     // A marker whose smallest circle would be under the smallest diameter considered is too
@@ -880,6 +881,7 @@ fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -
         .fold(f64::INFINITY, f64::min);
     let mut logs = [0.0; 4];
     let mut diam = [0.0; 4];
+    let mut ells = [[0.0; 2]; 4];
     let mut nl = 0;
     for role in Role::ALL {
         let Some(c) = h.circles[role.index()] else {
@@ -899,15 +901,43 @@ fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -
         logs[nl] = (area / pred_area).ln();
         // Tolerances follow the size the map predicts, not the measured one, which a wrong
         // hypothesis may have found far too small.
-        let d = 2.0 * (pred_area / PI).sqrt();
-        diam[nl] = d;
-        nl += 1;
-        // Whitened by the map, the circle's covariance is round (strictly so for two
-        // circles, the weakest case).
-        let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
+        diam[nl] = 2.0 * (pred_area / PI).sqrt();
+        // The circle's ellipse whitened by the map: a disc's is round.
         let m = congruence(&inv2(&j)?, c.cov);
-        let (m1, m2, _) = crate::geometry::eig_sym2(m);
-        if !is_positive(m2) || (m1 / m2).sqrt() > r0 + r1 / d.max(1.0) {
+        let trace = m[0] + m[1];
+        if !is_positive(trace) || !is_positive(m[0] * m[1] - m[2] * m[2]) {
+            return None;
+        }
+        ells[nl] = [(m[0] - m[1]) / trace, 2.0 * m[2] / trace];
+        nl += 1;
+    }
+    // Each whitened ellipse is round, but for the stretch that one blur gives every circle:
+    // motion blur stretches all of them along its direction, and a circle the more, the
+    // smaller it is (here: in proportion to 1 / D^2). A circle is judged after taking out
+    // the common stretch the other circles show (the least-squares fit of their ellipticities
+    // to `g / D^2`), so that no circle explains its own shape; a phantom's blobs are out of
+    // round in directions and amounts of their own, which no common stretch explains. Two
+    // circles (the weakest case) get no such allowance and a stricter limit.
+    let stretch = |d: f64| 1.0 / (d * d).max(1.0);
+    let (mut num, mut den) = ([0.0; 2], 0.0);
+    for (e, &d) in ells[..nl].iter().zip(&diam[..nl]) {
+        let w = stretch(d);
+        num = [num[0] + w * e[0], num[1] + w * e[1]];
+        den += w * w;
+    }
+    for (e, &d) in ells[..nl].iter().zip(&diam[..nl]) {
+        let w = stretch(d);
+        let (others, rest) = ([num[0] - w * e[0], num[1] - w * e[1]], den - w * w);
+        let g = if count > 2 && is_positive(rest) {
+            [others[0] / rest, others[1] / rest]
+        } else {
+            [0.0; 2]
+        };
+        let left = norm([e[0] - g[0] * w, e[1] - g[1] * w]);
+        // The limit on the axis ratio, as the ellipticity (a^2 - b^2) / (a^2 + b^2).
+        let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
+        let ratio = r0 + r1 / d.max(1.0);
+        if left > (ratio * ratio - 1.0) / (ratio * ratio + 1.0) {
             return None;
         }
     }
@@ -1297,6 +1327,70 @@ mod tests {
         Detector::new(DetectorConfig::default())
             .ok()?
             .detect(&img.view())
+    }
+
+    /// A four-circle hypothesis at 10 px a unit, each circle a disc of its size whose
+    /// covariance gains `stretch(role)` (xx, yy, xy, px^2), with its darkness a disc's.
+    fn stretched(stretch: impl Fn(Role) -> [f64; 3]) -> (super::Hypothesis, [[f64; 3]; 3]) {
+        let hom = [[10.0, 0.0, 100.0], [0.0, 10.0, 100.0], [0.0, 0.0, 1.0]];
+        let mut h = super::Hypothesis {
+            circles: [None; 4],
+            taken: [None; 4],
+        };
+        for role in Role::ALL {
+            let r = 5.0 * role.diameter();
+            let b = stretch(role);
+            let cov = [r * r / 4.0 + b[0], r * r / 4.0 + b[1], b[2]];
+            let (l1, l2, angle) = crate::geometry::eig_sym2(cov);
+            let c = role.center();
+            h.circles[role.index()] = Some(crate::filter::Candidate {
+                center: [100.0 + 10.0 * c[0], 100.0 + 10.0 * c[1]],
+                cov,
+                area: std::f64::consts::PI * r * r,
+                major: 4.0 * l1.sqrt(),
+                minor: 4.0 * l2.sqrt(),
+                angle,
+                ink: 20.0,
+                paper: 220.0,
+                darkness: std::f64::consts::PI * r * r * 200.0,
+                refined: true,
+            });
+        }
+        (h, hom)
+    }
+
+    #[test]
+    fn the_stretch_of_one_blur_is_taken_out_of_the_shape_test() {
+        let cfg = DetectorConfig::default();
+        let shapes = |stretch: &dyn Fn(Role) -> [f64; 3]| {
+            let (h, hom) = stretched(stretch);
+            super::sizes_and_shapes(&h, &hom, &cfg).is_some()
+        };
+        // Round circles pass.
+        assert!(shapes(&|_| [0.0; 3]));
+        // One blur along x adds the same 36 px^2 to every circle: BR (15 px) comes out 1.89
+        // times as long as wide, over the 1.77 a lone circle of its size may be; the others'
+        // stretch (TL 1.28, TR 1.39, BL 1.56 along the same axis) explains it.
+        assert!(shapes(&|_| [36.0, 0.0, 0.0]));
+        // BR alone so stretched, the others round: no blur explains it.
+        assert!(!shapes(&|r| if r == Role::BR {
+            [36.0, 0.0, 0.0]
+        } else {
+            [0.0; 3]
+        }));
+        // BR stretched across the others' blur (1.56 times, which a lone circle may be):
+        // refused, as no one blur stretches circles two ways.
+        assert!(!shapes(&|r| if r == Role::BR {
+            [0.0, 20.0, 0.0]
+        } else {
+            [36.0, 0.0, 0.0]
+        }));
+        // The same BR among round circles: as out of round as a lone circle may be.
+        assert!(shapes(&|r| if r == Role::BR {
+            [0.0, 20.0, 0.0]
+        } else {
+            [0.0; 3]
+        }));
     }
 
     #[test]

@@ -209,3 +209,34 @@ fn vignetting_in_the_corners() {
     ];
     check("vignetting", &cases);
 }
+
+/// Motion blur as long as the smallest circle is wide and more: the 1 m marker (TL about 22
+/// px, BR 11 px) and the 0.6 m one, blurred 14 and 17 px along four directions. Blur
+/// stretches every circle's thresholded outline along its direction, the smaller circles
+/// the most (BR's axis ratio reaches 2 and more, past the shape test's limit for a circle of
+/// its size); recognition takes out the stretch the other circles show before judging each
+/// one's roundness.
+#[test]
+fn heavy_motion_blur_stretches_the_small_circles() {
+    let mut effects = Vec::new();
+    for (len, angle) in [(14.0, 0.0), (14.0, 45.0), (17.0, 100.0), (17.0, 150.0)] {
+        effects.push((
+            format!("blur {len} px at {angle} deg"),
+            Effects::none().motion_blur(len, angle).noise(2.0),
+        ));
+    }
+    let named: Vec<(&str, Effects)> = effects.iter().map(|(n, e)| (n.as_str(), *e)).collect();
+    let cases = with_each(&named, 1300);
+    let failures = run_marker_cases("heavy blur", &cases, &HEAVY_BLUR);
+    assert_no_failures("heavy blur", cases.len(), &failures);
+}
+
+/// The bounds under heavy blur: the centre as [`DEGRADED`]'s, the circles' sizes looser
+/// (blur lengthens a small circle's outline along it by up to a third: BR 14.1 px for 10.8).
+const HEAVY_BLUR: Tolerance = Tolerance {
+    center_px: 1.5,
+    circle_px: 1.5,
+    circle_frac: 0.1,
+    diameter_frac: 0.35,
+    bearing_deg: Some(0.2),
+};
