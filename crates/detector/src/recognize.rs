@@ -919,6 +919,8 @@ fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -
     // round in directions and amounts of their own, which no common stretch explains. Two
     // circles (the weakest case) get no such allowance and a stricter limit.
     let stretch = |d: f64| 1.0 / (d * d).max(1.0);
+    // The limit on the axis ratio, `r0 + r1 / D`.
+    let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
     let (mut num, mut den) = ([0.0; 2], 0.0);
     for (e, &d) in ells[..nl].iter().zip(&diam[..nl]) {
         let w = stretch(d);
@@ -934,8 +936,7 @@ fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -
             [0.0; 2]
         };
         let left = norm([e[0] - g[0] * w, e[1] - g[1] * w]);
-        // The limit on the axis ratio, as the ellipticity (a^2 - b^2) / (a^2 + b^2).
-        let (r0, r1) = if count == 2 { (1.15, 2.0) } else { (1.5, 4.0) };
+        // The axis ratio's limit as an ellipticity, (a^2 - b^2) / (a^2 + b^2).
         let ratio = r0 + r1 / d.max(1.0);
         if left > (ratio * ratio - 1.0) / (ratio * ratio + 1.0) {
             return None;

@@ -213,20 +213,20 @@ fn vignetting_in_the_corners() {
 /// Motion blur as long as the smallest circle is wide and more: the 1 m marker (TL about 22
 /// px, BR 11 px) and the 0.6 m one, blurred 14 and 17 px along four directions. Blur
 /// stretches every circle's thresholded outline along its direction, the smaller circles
-/// the most (BR's axis ratio reaches 2 and more, past the shape test's limit for a circle of
-/// its size); recognition takes out the stretch the other circles show before judging each
-/// one's roundness.
+/// the most; recognition takes out the stretch the other circles show before judging each
+/// one's roundness (with each circle judged alone, 2 of these 8 were refused).
 #[test]
 fn heavy_motion_blur_stretches_the_small_circles() {
-    let mut effects = Vec::new();
-    for (len, angle) in [(14.0, 0.0), (14.0, 45.0), (17.0, 100.0), (17.0, 150.0)] {
-        effects.push((
-            format!("blur {len} px at {angle} deg"),
-            Effects::none().motion_blur(len, angle).noise(2.0),
-        ));
-    }
-    let named: Vec<(&str, Effects)> = effects.iter().map(|(n, e)| (n.as_str(), *e)).collect();
-    let cases = with_each(&named, 1300);
+    let blur = |len, angle| Effects::none().motion_blur(len, angle).noise(2.0);
+    let cases = with_each(
+        &[
+            ("blur 14 px at 0 deg", blur(14.0, 0.0)),
+            ("blur 14 px at 45 deg", blur(14.0, 45.0)),
+            ("blur 17 px at 100 deg", blur(17.0, 100.0)),
+            ("blur 17 px at 150 deg", blur(17.0, 150.0)),
+        ],
+        1300,
+    );
     let failures = run_marker_cases("heavy blur", &cases, &HEAVY_BLUR);
     assert_no_failures("heavy blur", cases.len(), &failures);
 }
