@@ -33,7 +33,7 @@ fn quick_generalize_reports_the_documented_shape() {
     assert_eq!(r["backend"], "cc");
     let curves = r["curves"].as_array().unwrap();
     let axes: Vec<&str> = curves.iter().map(|c| c["axis"].as_str().unwrap()).collect();
-    assert_eq!(axes, ["blur", "shadow", "gain", "tilt", "size"]);
+    assert_eq!(axes, ["blur", "shadow", "gain", "tilt", "size", "defocus"]);
     for c in curves {
         for b in c["bins"].as_array().unwrap() {
             assert!(b["lo"].as_f64().unwrap() < b["hi"].as_f64().unwrap());
@@ -66,7 +66,15 @@ fn quick_generalize_reports_the_documented_shape() {
     let detections: u64 = cal.iter().map(|b| b["count"].as_u64().unwrap()).sum();
     assert!(detections >= control["detected"].as_u64().unwrap());
     assert!(r["misses"].is_array());
-    for name in ["blur", "shadow", "gain", "tilt", "size", "calibration"] {
+    for name in [
+        "blur",
+        "shadow",
+        "gain",
+        "tilt",
+        "size",
+        "defocus",
+        "calibration",
+    ] {
         let svg = std::fs::read_to_string(plots.join(format!("generalize-{name}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),

@@ -5,7 +5,8 @@
 //! Positives put the genuine marker fully in view (the cut profile: across the image edge,
 //! two or three circles in view) at a random place and orientation over clutter or a
 //! photograph, under mild random conditions (below), with one condition set from
-//! the frame's curve bin. Negatives hold no marker: dot lattices, perforated panels, polka
+//! the frame's curve bin (the defocus curve's frames also draw their TL circle at 10-30 px,
+//! log-uniform, in place of the mild 20-60). Negatives hold no marker: dot lattices, perforated panels, polka
 //! dots, text, foliage, the decoy prints and plain clutter or photographs, under the mild
 //! conditions and, each with probability 1/4, the curves' full ranges of motion blur, exposure
 //! gain and a hard shadow edge.
@@ -39,11 +40,21 @@ pub enum Axis {
     Tilt,
     /// TL circle diameter, px.
     Size,
+    /// Defocus radius, px, on a small marker (TL circle 10-30 px, where a defocus of a few
+    /// pixels is a good part of a circle's radius).
+    Defocus,
 }
 
 impl Axis {
     /// Every axis, in the report's order.
-    pub const ALL: [Axis; 5] = [Axis::Blur, Axis::Shadow, Axis::Gain, Axis::Tilt, Axis::Size];
+    pub const ALL: [Axis; 6] = [
+        Axis::Blur,
+        Axis::Shadow,
+        Axis::Gain,
+        Axis::Tilt,
+        Axis::Size,
+        Axis::Defocus,
+    ];
 
     /// The short name (JSON `axis`, frame ids, plot file names).
     pub fn name(self) -> &'static str {
@@ -53,6 +64,7 @@ impl Axis {
             Axis::Gain => "gain",
             Axis::Tilt => "tilt",
             Axis::Size => "size",
+            Axis::Defocus => "defocus",
         }
     }
 
@@ -64,6 +76,7 @@ impl Axis {
             Axis::Gain => "exposure gain",
             Axis::Tilt => "tilt (deg)",
             Axis::Size => "TL circle diameter (px)",
+            Axis::Defocus => "defocus radius (px), TL circle 10-30 px",
         }
     }
 
@@ -75,6 +88,7 @@ impl Axis {
             Axis::Gain => &[0.1, 0.16, 0.25, 0.4, 0.63, 1.0, 1.6, 2.5, 4.0],
             Axis::Tilt => &[0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0],
             Axis::Size => &[6.0, 8.0, 10.0, 12.0, 16.0, 20.0, 30.0, 45.0, 70.0, 120.0],
+            Axis::Defocus => &[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0],
         }
     }
 
@@ -439,6 +453,11 @@ pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Optio
             Axis::Tilt => tilt = x,
             Axis::Size => tl = x,
             Axis::Shadow => shadow = Some(x),
+            Axis::Defocus => {
+                tl = log_uniform(&mut rng, 10.0, 30.0);
+                p.defocus_px = Some(r3(x));
+                effects.defocus_radius_px = x;
+            }
         }
     }
     let (placed, center, tl_true) =
