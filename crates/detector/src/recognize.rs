@@ -858,9 +858,10 @@ fn two_circle_evidence(h: &Hypothesis, large: Role, small: Role) -> Option<()> {
 }
 
 /// Checks that the marker is not too small to have been seen, that every circle's size
-/// agrees with one scale and that its ellipse has the shape the map predicts, but for the
-/// stretch one motion blur gives all the circles. Returns the largest size deviation as a
-/// fraction of its tolerance.
+/// agrees with one scale (but for the darkness blur takes from the smaller circles:
+/// [`blur_loss`]) and that its ellipse has the shape the map predicts, but for the stretch one
+/// motion blur gives all the circles. Returns the largest size deviation as a fraction of its
+/// tolerance.
 fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -> Option<f64> {
     let count = h.count();
     // A marker whose smallest circle would be under the smallest diameter considered is too
@@ -943,19 +944,63 @@ fn sizes_and_shapes(h: &Hypothesis, hom: &[[f64; 3]; 3], cfg: &DetectorConfig) -
         }
     }
     let mean_log = logs[..nl].iter().sum::<f64>() / nl as f64;
+    let loss = blur_loss(h, ink_m, &logs[..nl], &diam[..nl], mean_log);
     let mut size_dev: f64 = 0.0;
-    for (log, d) in logs[..nl].iter().zip(&diam[..nl]) {
+    for ((log, d), lost) in logs[..nl].iter().zip(&diam[..nl]).zip(loss) {
         // Log-area tolerance: 0.18 for measurement and perspective, plus a pixel of diameter
         // error (log area error 2/D per pixel, halved: errors are rarely a full pixel on
         // every circle).
         let allowed = 0.18 + 1.2 / d.max(1.0);
-        let dev = (log - mean_log).abs();
+        let dev = (log - lost - mean_log).abs();
         if dev > allowed {
             return None;
         }
         size_dev = size_dev.max(dev / allowed);
     }
     Some(size_dev)
+}
+
+/// A circle whose contrast is under this share of the darkest circle's has its centre
+/// greyed: the marker is blurred by more than that circle's size.
+const GREYED_DEPTH: f64 = 0.85;
+
+/// What blur takes from each circle's log area, to be taken out before the size test: the
+/// least-squares fit of the four circles' log areas (`logs`, about their mean `mean_log`) to
+/// a common loss in proportion to `1 / D` (`diam`: the diameters the map predicts), never a
+/// gain; zero unless all four are seen and BR, the smallest, is greyed (by [`GREYED_DEPTH`]
+/// against the darkest ink `ink_m`).
+///
+/// Blur and defocus spread a circle's darkness past the window that measures it, and lose
+/// the more of it the smaller the circle: the lost ring is the circle's outline times the
+/// spread, a share of its area in proportion to `1 / D`. Sharp circles (a polka-dot print's,
+/// a lattice's) keep their full contrast and get no such allowance.
+fn blur_loss(h: &Hypothesis, ink_m: f64, logs: &[f64], diam: &[f64], mean_log: f64) -> [f64; 4] {
+    let mut loss = [0.0; 4];
+    if logs.len() != 4 || diam.len() != 4 {
+        return loss;
+    }
+    // Blur greys a circle's centre once it is longer than the circle is wide: BR, the
+    // smallest, first and most.
+    let greyed = h.circles[Role::BR.index()]
+        .is_some_and(|c| c.paper - c.ink < GREYED_DEPTH * (c.paper - ink_m));
+    if !greyed {
+        return loss;
+    }
+    let x = [0, 1, 2, 3].map(|k| 1.0 / diam[k].max(1.0));
+    let mean_x = x.iter().sum::<f64>() / 4.0;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (xi, yi) in x.iter().zip(logs) {
+        sxy += (xi - mean_x) * (yi - mean_log);
+        sxx += (xi - mean_x) * (xi - mean_x);
+    }
+    if !is_positive(sxx) {
+        return loss;
+    }
+    let slope = (sxy / sxx).min(0.0);
+    for (l, xi) in loss.iter_mut().zip(x) {
+        *l = slope * (xi - mean_x);
+    }
+    loss
 }
 
 /// The four-corner test: the affine residual of the four centres stays small (perspective
@@ -1392,6 +1437,37 @@ mod tests {
         } else {
             [0.0; 3]
         }));
+    }
+
+    #[test]
+    fn the_darkness_blur_takes_from_small_circles_is_taken_out_of_the_size_test() {
+        let cfg = DetectorConfig::default();
+        // At 10 px a unit the diameters are TL 30, TR 25, BR 15 and BL 20 px. Each circle's
+        // darkness is a disc's times exp(k / D): k = -18 is what a blur that loses a ring in
+        // proportion to the outline leaves (TL 55 %, BR 30 %), so BR's log area lies 0.35
+        // below the four's mean, over the 0.18 + 1.2 / 15 = 0.26 a circle of its size may.
+        let sizes = |k: f64, br_ink: f64| {
+            let (mut h, hom) = stretched(|_| [0.0; 3]);
+            for role in Role::ALL {
+                if let Some(c) = h.circles[role.index()].as_mut() {
+                    c.darkness *= (k / (10.0 * role.diameter())).exp();
+                    if role == Role::BR {
+                        c.ink = br_ink;
+                    }
+                }
+            }
+            super::sizes_and_shapes(&h, &hom, &cfg).is_some()
+        };
+        // Full darkness passes, greyed or not.
+        assert!(sizes(0.0, 20.0));
+        assert!(sizes(0.0, 100.0));
+        // The blur's loss, with BR's centre greyed to 60 % of the contrast: a blurred marker.
+        assert!(sizes(-18.0, 100.0));
+        // The same loss with every circle at full contrast: no blur greys them, no allowance.
+        assert!(!sizes(-18.0, 20.0));
+        // Small circles darker than their size, greyed or not: blur never adds darkness.
+        assert!(!sizes(18.0, 100.0));
+        assert!(!sizes(18.0, 20.0));
     }
 
     #[test]

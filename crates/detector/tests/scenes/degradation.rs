@@ -1,7 +1,8 @@
-//! Detector accuracy on degraded frames: motion blur (3 and 6 px), defocus (1.5 px),
-//! Gaussian noise (sigma 4 levels), dark exposure (gain 0.5), low contrast (0.6), hard shadow
-//! edges across the marker (leaving 70 %, and 45 or 30 %, of the light), bright spots on and
-//! beside it, and vignetting with the marker in a corner.
+//! Detector accuracy on degraded frames: motion blur (3 and 6 px, and 14-17 px), defocus
+//! (1.5 px, and 3.5-4.3 px on a small marker), Gaussian noise (sigma 4 levels), dark exposure
+//! (gain 0.5), low contrast (0.6), hard shadow edges across the marker (leaving 70 %, and 45
+//! or 30 %, of the light), bright spots on and beside it, and vignetting with the marker in a
+//! corner.
 //!
 //! Thresholds ([`DEGRADED`]): the marker centre within 1.5 px (three times the sharp bound:
 //! blur and noise move the measured ellipse centres by a fraction of a pixel each, and a
@@ -240,3 +241,37 @@ const HEAVY_BLUR: Tolerance = Tolerance {
     diameter_frac: 0.35,
     bearing_deg: Some(0.2),
 };
+
+#[test]
+fn heavy_defocus_greys_a_small_markers_small_circles() {
+    // A small marker (TL 16.7 px at 1.3 m, 12.8 px at 1.7 m; BR 8.4 and 6.4 px) under a
+    // defocus of 3.5-4.3 px, about BR's radius: BR's centre greys and every circle's darkness
+    // spreads past the window that measures it, the smaller circles' the more. The last case
+    // is found only with the loss that blur gives small circles taken out of the size test
+    // (checked); at 1.9 m, and at 1.7 m turned the other way under 4.3 px, BR is lost
+    // (docs/detector.md, the defocus curve).
+    let cases: Vec<Case> = [
+        (1.3, 15.0, 3.5, 0.0, 1400),
+        (1.3, 15.0, 3.9, 30.0, 1401),
+        (1.3, 15.0, 4.3, 60.0, 1402),
+        (1.5, -10.0, 3.5, 0.0, 1403),
+        (1.5, -10.0, 3.9, 30.0, 1404),
+        (1.5, -10.0, 4.3, 60.0, 1405),
+        (1.7, 15.0, 3.5, 0.0, 1406),
+        (1.7, 15.0, 3.9, 30.0, 1407),
+        (1.7, -10.0, 3.5, 0.0, 1409),
+        (1.7, -10.0, 3.9, 30.0, 1410),
+        (1.7, -10.0, 4.3, 60.0, 1411),
+    ]
+    .into_iter()
+    .map(|(d, yaw, r, roll, seed)| {
+        let mut c = Case::marker("", MarkerPose::at(d, 4.0, -3.0).yaw(yaw).roll(roll))
+            .effects(Effects::none().defocus(r).noise(2.0))
+            .seed(seed);
+        c.name = format!("{d} m, yaw {yaw}, defocus {r} px");
+        c
+    })
+    .collect();
+    let failures = run_marker_cases("heavy defocus", &cases, &HEAVY_BLUR);
+    assert_no_failures("heavy defocus", cases.len(), &failures);
+}
