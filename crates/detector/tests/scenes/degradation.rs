@@ -244,12 +244,12 @@ const HEAVY_BLUR: Tolerance = Tolerance {
 
 #[test]
 fn heavy_defocus_greys_a_small_markers_small_circles() {
-    // A small marker (TL 16.7 px at 1.3 m, 12.8 px at 1.7 m; BR 8.4 and 6.4 px) under a
-    // defocus of 3.5-4.3 px, about BR's radius: BR's centre greys and every circle's darkness
-    // spreads past the window that measures it, the smaller circles' the more. The last case
-    // is found only with the loss that blur gives small circles taken out of the size test
-    // (checked); at 1.9 m, and at 1.7 m turned the other way under 4.3 px, BR is lost
-    // (docs/detector.md, the defocus curve).
+    // A small marker (TL about 16.7 px at 1.3 m, 12.8 px at 1.7 m; BR 8.4 and 6.4 px) under
+    // a defocus of 3.5-4.3 px, about BR's radius: BR's centre greys and every circle's
+    // darkness spreads past the window that measures it, the smaller circles' the more. The
+    // last case is found only with the loss that blur gives small circles taken out of the
+    // size test (checked). Not in the test, as they are missed with it and without: 1.9 m at
+    // each of the three defocus radii, and 1.7 m turned the other way under 4.3 px.
     let cases: Vec<Case> = [
         (1.3, 15.0, 3.5, 0.0, 1400),
         (1.3, 15.0, 3.9, 30.0, 1401),
@@ -265,11 +265,12 @@ fn heavy_defocus_greys_a_small_markers_small_circles() {
     ]
     .into_iter()
     .map(|(d, yaw, r, roll, seed)| {
-        let mut c = Case::marker("", MarkerPose::at(d, 4.0, -3.0).yaw(yaw).roll(roll))
-            .effects(Effects::none().defocus(r).noise(2.0))
-            .seed(seed);
-        c.name = format!("{d} m, yaw {yaw}, defocus {r} px");
-        c
+        Case::marker(
+            format!("{d} m, yaw {yaw}, defocus {r} px"),
+            MarkerPose::at(d, 4.0, -3.0).yaw(yaw).roll(roll),
+        )
+        .effects(Effects::none().defocus(r).noise(2.0))
+        .seed(seed)
     })
     .collect();
     let failures = run_marker_cases("heavy defocus", &cases, &HEAVY_BLUR);

@@ -6,8 +6,8 @@
 //! two or three circles in view) at a random place and orientation over clutter or a
 //! photograph, under mild random conditions (below), with one condition set from
 //! the frame's curve bin (the defocus curve's frames also draw their TL circle at 10-30 px,
-//! log-uniform, in place of the mild 20-60). Negatives hold no marker: dot lattices, perforated panels, polka
-//! dots, text, foliage, the decoy prints and plain clutter or photographs, under the mild
+//! log-uniform, in place of the mild 20-60). Negatives hold no marker: dot lattices,
+//! perforated panels, polka dots, text, foliage, the decoy prints and plain clutter or photographs, under the mild
 //! conditions and, each with probability 1/4, the curves' full ranges of motion blur, exposure
 //! gain and a hard shadow edge.
 //!
@@ -223,8 +223,7 @@ fn mild_effects(rng: &mut Pcg64, p: &mut Params) -> Effects {
     }
     if rng.gen_bool(0.3) {
         let r = rng.gen_range(0.0..0.8);
-        e = e.defocus(r);
-        p.defocus_px = Some(r3(r));
+        e = set_defocus(e, p, r);
     }
     if rng.gen_bool(0.5) {
         e = e.gradient(rng.gen_range(0.0..0.2), rng.gen_range(0.0..360.0));
@@ -237,6 +236,11 @@ fn mild_effects(rng: &mut Pcg64, p: &mut Params) -> Effects {
 fn set_blur(e: Effects, p: &mut Params, len: f64, angle: f64) -> Effects {
     p.blur = Some([r3(len), r3(angle)]);
     e.motion_blur(len, angle)
+}
+
+fn set_defocus(e: Effects, p: &mut Params, radius: f64) -> Effects {
+    p.defocus_px = Some(r3(radius));
+    e.defocus(radius)
 }
 
 fn set_gain(mut e: Effects, p: &mut Params, gain: f64) -> Effects {
@@ -455,8 +459,7 @@ pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Optio
             Axis::Shadow => shadow = Some(x),
             Axis::Defocus => {
                 tl = log_uniform(&mut rng, 10.0, 30.0);
-                p.defocus_px = Some(r3(x));
-                effects.defocus_radius_px = x;
+                effects = set_defocus(effects, &mut p, x);
             }
         }
     }
