@@ -33,7 +33,18 @@ fn quick_generalize_reports_the_documented_shape() {
     assert_eq!(r["backend"], "cc");
     let curves = r["curves"].as_array().unwrap();
     let axes: Vec<&str> = curves.iter().map(|c| c["axis"].as_str().unwrap()).collect();
-    assert_eq!(axes, ["blur", "shadow", "gain", "tilt", "size", "defocus"]);
+    assert_eq!(
+        axes,
+        [
+            "blur",
+            "shadow",
+            "gain",
+            "tilt",
+            "size",
+            "defocus",
+            "blur-small"
+        ]
+    );
     for c in curves {
         for b in c["bins"].as_array().unwrap() {
             assert!(b["lo"].as_f64().unwrap() < b["hi"].as_f64().unwrap());
@@ -73,6 +84,7 @@ fn quick_generalize_reports_the_documented_shape() {
         "tilt",
         "size",
         "defocus",
+        "blur-small",
         "calibration",
     ] {
         let svg = std::fs::read_to_string(plots.join(format!("generalize-{name}.svg"))).unwrap();

@@ -66,8 +66,9 @@ pub enum Command {
     #[cfg(feature = "research")]
     Compare(crate::compare::CompareArgs),
     /// The detector's generalization check on rendered frames: detection-rate curves (blur,
-    /// shadow, exposure, tilt, size, defocus), a marker-free corpus' false alarms and the
-    /// confidence calibration; one JSON object on stdout, tables on stderr.
+    /// shadow, exposure, tilt, size, defocus, blur on a small marker), a marker-free corpus'
+    /// false alarms and the confidence calibration; one JSON object on stdout, tables on
+    /// stderr.
     #[cfg(feature = "research")]
     Generalize(crate::generalize::GeneralizeArgs),
 }

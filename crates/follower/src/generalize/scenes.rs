@@ -5,11 +5,11 @@
 //! Positives put the genuine marker fully in view (the cut profile: across the image edge,
 //! two or three circles in view) at a random place and orientation over clutter or a
 //! photograph, under mild random conditions (below), with one condition set from
-//! the frame's curve bin (the defocus curve's frames also draw their TL circle at 10-30 px,
-//! log-uniform, in place of the mild 20-60). Negatives hold no marker: dot lattices,
-//! perforated panels, polka dots, text, foliage, the decoy prints and plain clutter or photographs, under the mild
-//! conditions and, each with probability 1/4, the curves' full ranges of motion blur, exposure
-//! gain and a hard shadow edge.
+//! the frame's curve bin (the defocus and small-marker blur curves' frames also draw their TL
+//! circle at 10-30 px, log-uniform, in place of the mild 20-60). Negatives hold no marker:
+//! dot lattices, perforated panels, polka dots, text, foliage, the decoy prints and plain
+//! clutter or photographs, under the mild conditions and, each with probability 1/4, the
+//! curves' full ranges of motion blur, exposure gain and a hard shadow edge.
 //!
 //! The mild conditions: TL circle 20-60 px (log-uniform), tilt 0-30 deg in a random direction,
 //! any roll; exposure gain 0.7-1.4, contrast 0.85-1, read noise 0.5-3 levels, shot noise
@@ -43,17 +43,21 @@ pub enum Axis {
     /// Defocus radius, px, on a small marker (TL circle 10-30 px, where a defocus of a few
     /// pixels is a good part of a circle's radius).
     Defocus,
+    /// Motion-blur length, px (random direction), on a small marker (TL circle 10-30 px,
+    /// where the blur is as long as a circle is wide or longer).
+    BlurSmall,
 }
 
 impl Axis {
     /// Every axis, in the report's order.
-    pub const ALL: [Axis; 6] = [
+    pub const ALL: [Axis; 7] = [
         Axis::Blur,
         Axis::Shadow,
         Axis::Gain,
         Axis::Tilt,
         Axis::Size,
         Axis::Defocus,
+        Axis::BlurSmall,
     ];
 
     /// The short name (JSON `axis`, frame ids, plot file names).
@@ -65,6 +69,7 @@ impl Axis {
             Axis::Tilt => "tilt",
             Axis::Size => "size",
             Axis::Defocus => "defocus",
+            Axis::BlurSmall => "blur-small",
         }
     }
 
@@ -77,13 +82,16 @@ impl Axis {
             Axis::Tilt => "tilt (deg)",
             Axis::Size => "TL circle diameter (px)",
             Axis::Defocus => "defocus radius (px), TL circle 10-30 px",
+            Axis::BlurSmall => "motion-blur length (px), TL circle 10-30 px",
         }
     }
 
     /// The bin edges, ascending.
     pub fn edges(self) -> &'static [f64] {
         match self {
-            Axis::Blur => &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0],
+            Axis::Blur | Axis::BlurSmall => {
+                &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0]
+            }
             Axis::Shadow => &[0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
             Axis::Gain => &[0.1, 0.16, 0.25, 0.4, 0.63, 1.0, 1.6, 2.5, 4.0],
             Axis::Tilt => &[0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0],
@@ -457,6 +465,10 @@ pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Optio
             Axis::Tilt => tilt = x,
             Axis::Size => tl = x,
             Axis::Shadow => shadow = Some(x),
+            Axis::BlurSmall => {
+                tl = log_uniform(&mut rng, 10.0, 30.0);
+                effects = set_blur(effects, &mut p, x, rng.gen_range(0.0..180.0));
+            }
             Axis::Defocus => {
                 tl = log_uniform(&mut rng, 10.0, 30.0);
                 effects = set_defocus(effects, &mut p, x);
