@@ -495,8 +495,7 @@ impl Motion {
     /// the first-order lag.
     fn advance(&mut self, dt: f64, robot: &RobotModel) {
         let limit = |from: f64, to: f64| {
-            let slowing = to.abs() <= from.abs() || to * from < 0.0;
-            if slowing {
+            if follower_core::ramp::slows_down(from, to) {
                 robot.max_decel_m_s2 * dt
             } else {
                 robot.max_accel_m_s2 * dt

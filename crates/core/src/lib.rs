@@ -9,6 +9,7 @@
 //! * [`pinhole`]: [`Intrinsics`], the pinhole camera the renderer draws through and the
 //!   pose inverts;
 //! * [`stats`]: rounding for reports and one sample summary (median, p99) for timings;
+//! * [`ramp`]: whether a change of wheel speed brakes or accelerates, for every speed ramp;
 //! * [`error`]: [`ImageError`] and [`ConfigIssue`], one problem named by its dotted key, the
 //!   type every configuration check in the workspace reports with.
 //!
@@ -27,6 +28,7 @@ pub mod error;
 pub mod image;
 pub mod marker;
 pub mod pinhole;
+pub mod ramp;
 pub mod stats;
 
 pub use error::{ConfigIssue, ImageError};

@@ -123,8 +123,7 @@ impl SlewLimiter {
     /// The rate that applies to one wheel going from `from` to `to`: braking while it slows
     /// down, or reverses (which passes through zero first, where the next step starts).
     fn rate_for(&self, from: f64, to: f64) -> f64 {
-        let slowing = to.abs() <= from.abs() || to * from < 0.0;
-        if slowing {
+        if follower_core::ramp::slows_down(from, to) {
             self.brake_per_s
         } else {
             self.rate_per_s
