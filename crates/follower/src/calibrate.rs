@@ -50,14 +50,14 @@ pub struct CalibrateArgs {
 #[derive(Debug, Subcommand)]
 pub enum CalibrateCommand {
     /// The thesis' procedure: frames with a measured distance and bearing (a CSV) give k of
-    /// D = k / d, fx from the bearings and the dx -> bearing table ([pose] fragment).
+    /// D = k / d, fx from the bearings and the dx -> bearing table (a `[pose]` fragment).
     Thesis(ThesisArgs),
     /// Camera intrinsics from 10+ frames of the marker tilted 20-45 degrees in different
-    /// directions (Zhang's method, refined by least squares; [camera] fragment).
+    /// directions (Zhang's method, refined by least squares; a `[camera]` fragment).
     Intrinsics(IntrinsicsArgs),
     /// The motors, with the marker fixed 1-1.5 m ahead: short bursts forward, back and
     /// turning, watched by the camera, give each wheel's speed per duty and deadband, the
-    /// lag and the wheel base ([motors] fragment); --dry-run drives a simulated robot.
+    /// lag and the wheel base (a `[motors]` fragment); --dry-run drives a simulated robot.
     Drive(drive::DriveArgs),
 }
 

@@ -353,7 +353,7 @@ pub struct RecordArgs {
     /// How frames are stored.
     #[arg(long, value_enum, default_value_t = RecordFormatArg::Pgm)]
     pub format: RecordFormatArg,
-    /// Configuration file (TOML); its [capture] settings apply (size, fps, retry delays).
+    /// Configuration file (TOML); its `[capture]` settings apply (size, fps, retry delays).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// The Pi camera's video program [default: rpicam-vid, then libcamera-vid].
