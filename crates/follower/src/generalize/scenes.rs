@@ -772,6 +772,29 @@ mod tests {
         assert!((tl - 100.0).abs() < 5.0, "{tl}");
     }
 
+    /// The defocus and small-marker blur curves draw a small marker (TL 10-30 px, within a
+    /// few percent for perspective) and set their own condition within the bin.
+    #[test]
+    fn small_marker_curves_draw_tl_10_to_30_px() {
+        let none = Photos { images: Vec::new() };
+        for k in 0..12 {
+            let id = format!("blur-small/8/{k}");
+            let f = positive(3, &id, Profile::Curve(Axis::BlurSmall, 16.0, 18.0), &none);
+            let f = f.expect("a small blurred marker is placed");
+            let tl = f.truth.expect("a positive's truth").1;
+            assert!((9.5..=31.5).contains(&tl), "{id}: TL {tl} px");
+            let len = f.params.blur.expect("the blur drawn")[0];
+            assert!((16.0..18.0).contains(&len), "{id}: blur {len}");
+            let id = format!("defocus/6/{k}");
+            let f = positive(3, &id, Profile::Curve(Axis::Defocus, 3.0, 3.5), &none);
+            let f = f.expect("a small defocused marker is placed");
+            let tl = f.truth.expect("a positive's truth").1;
+            assert!((9.5..=31.5).contains(&tl), "{id}: TL {tl} px");
+            let r = f.params.defocus_px.expect("the defocus drawn");
+            assert!((3.0..3.5).contains(&r), "{id}: defocus {r}");
+        }
+    }
+
     /// The cut profile's marker crosses the image edge: two or three circles wholly in view,
     /// the others not.
     #[test]
