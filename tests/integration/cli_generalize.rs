@@ -5,6 +5,17 @@
 
 use crate::{run, stderr, stdout};
 
+/// The curves' axes, in the report's order (JSON `axis`, plot `generalize-AXIS.svg`).
+const AXES: [&str; 7] = [
+    "blur",
+    "shadow",
+    "gain",
+    "tilt",
+    "size",
+    "defocus",
+    "blur-small",
+];
+
 #[test]
 fn quick_generalize_reports_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();
@@ -33,18 +44,7 @@ fn quick_generalize_reports_the_documented_shape() {
     assert_eq!(r["backend"], "cc");
     let curves = r["curves"].as_array().unwrap();
     let axes: Vec<&str> = curves.iter().map(|c| c["axis"].as_str().unwrap()).collect();
-    assert_eq!(
-        axes,
-        [
-            "blur",
-            "shadow",
-            "gain",
-            "tilt",
-            "size",
-            "defocus",
-            "blur-small"
-        ]
-    );
+    assert_eq!(axes, AXES);
     for c in curves {
         for b in c["bins"].as_array().unwrap() {
             assert!(b["lo"].as_f64().unwrap() < b["hi"].as_f64().unwrap());
@@ -77,16 +77,7 @@ fn quick_generalize_reports_the_documented_shape() {
     let detections: u64 = cal.iter().map(|b| b["count"].as_u64().unwrap()).sum();
     assert!(detections >= control["detected"].as_u64().unwrap());
     assert!(r["misses"].is_array());
-    for name in [
-        "blur",
-        "shadow",
-        "gain",
-        "tilt",
-        "size",
-        "defocus",
-        "blur-small",
-        "calibration",
-    ] {
+    for name in AXES.iter().chain(&["calibration"]) {
         let svg = std::fs::read_to_string(plots.join(format!("generalize-{name}.svg"))).unwrap();
         assert!(
             svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),

@@ -104,7 +104,17 @@ impl Axis {
     pub fn log(self) -> bool {
         matches!(self, Axis::Gain | Axis::Size)
     }
+
+    /// Whether the axis' frames draw a small marker (TL in [`SMALL_TL_PX`]) in place of the
+    /// mild conditions' 20-60 px.
+    pub fn small_marker(self) -> bool {
+        matches!(self, Axis::Defocus | Axis::BlurSmall)
+    }
 }
+
+/// The TL circle's range, px (log-uniform), of the curves on a small marker
+/// ([`Axis::small_marker`]).
+pub const SMALL_TL_PX: (f64, f64) = (10.0, 30.0);
 
 /// The kinds of marker-free frames, in the report's order.
 pub const NEGATIVE_KINDS: [&str; 13] = [
@@ -459,20 +469,18 @@ pub fn positive(seed: u64, id: &str, profile: Profile, photos: &Photos) -> Optio
     let mut shadow = None;
     if let Some((a, lo, hi)) = axis {
         let x = in_bin(&mut rng, lo, hi, a.log());
+        if a.small_marker() {
+            tl = log_uniform(&mut rng, SMALL_TL_PX.0, SMALL_TL_PX.1);
+        }
         match a {
-            Axis::Blur => effects = set_blur(effects, &mut p, x, rng.gen_range(0.0..180.0)),
+            Axis::Blur | Axis::BlurSmall => {
+                effects = set_blur(effects, &mut p, x, rng.gen_range(0.0..180.0))
+            }
             Axis::Gain => effects = set_gain(effects, &mut p, x),
             Axis::Tilt => tilt = x,
             Axis::Size => tl = x,
             Axis::Shadow => shadow = Some(x),
-            Axis::BlurSmall => {
-                tl = log_uniform(&mut rng, 10.0, 30.0);
-                effects = set_blur(effects, &mut p, x, rng.gen_range(0.0..180.0));
-            }
-            Axis::Defocus => {
-                tl = log_uniform(&mut rng, 10.0, 30.0);
-                effects = set_defocus(effects, &mut p, x);
-            }
+            Axis::Defocus => effects = set_defocus(effects, &mut p, x),
         }
     }
     let (placed, center, tl_true) =
@@ -777,21 +785,24 @@ mod tests {
     #[test]
     fn small_marker_curves_draw_tl_10_to_30_px() {
         let none = Photos { images: Vec::new() };
-        for k in 0..12 {
-            let id = format!("blur-small/8/{k}");
-            let f = positive(3, &id, Profile::Curve(Axis::BlurSmall, 16.0, 18.0), &none);
-            let f = f.expect("a small blurred marker is placed");
-            let tl = f.truth.expect("a positive's truth").1;
-            assert!((9.5..=31.5).contains(&tl), "{id}: TL {tl} px");
-            let len = f.params.blur.expect("the blur drawn")[0];
-            assert!((16.0..18.0).contains(&len), "{id}: blur {len}");
-            let id = format!("defocus/6/{k}");
-            let f = positive(3, &id, Profile::Curve(Axis::Defocus, 3.0, 3.5), &none);
-            let f = f.expect("a small defocused marker is placed");
-            let tl = f.truth.expect("a positive's truth").1;
-            assert!((9.5..=31.5).contains(&tl), "{id}: TL {tl} px");
-            let r = f.params.defocus_px.expect("the defocus drawn");
-            assert!((3.0..3.5).contains(&r), "{id}: defocus {r}");
+        let (lo, hi) = SMALL_TL_PX;
+        for (axis, bin, range) in [
+            (Axis::BlurSmall, 8, 16.0..18.0),
+            (Axis::Defocus, 6, 3.0..3.5),
+        ] {
+            assert!(axis.small_marker());
+            for k in 0..12 {
+                let id = format!("{}/{bin}/{k}", axis.name());
+                let profile = Profile::Curve(axis, range.start, range.end);
+                let f = positive(3, &id, profile, &none).expect("a small marker is placed");
+                let tl = f.truth.expect("a positive's truth").1;
+                assert!((0.95 * lo..=1.05 * hi).contains(&tl), "{id}: TL {tl} px");
+                let x = match axis {
+                    Axis::BlurSmall => f.params.blur.expect("the blur drawn")[0],
+                    _ => f.params.defocus_px.expect("the defocus drawn"),
+                };
+                assert!(range.contains(&x), "{id}: {x}");
+            }
         }
     }
 
