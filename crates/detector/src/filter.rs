@@ -93,6 +93,9 @@ pub struct CandidateFilter {
     shaped: Vec<(u32, Ellipse)>,
     /// How many blobs passed them in the last frame (before [`MAX_GREY_TESTS`]).
     shaped_count: usize,
+    /// Scratch, in a crowded frame: the order the shaped blobs are tested in, as (sort key,
+    /// place in `shaped`).
+    order: Vec<(u64, u32)>,
     /// The blobs of the frame that passed the grey-level tests too: index, ellipse, (ink,
     /// paper).
     levelled: Vec<Levelled>,
@@ -129,6 +132,7 @@ impl CandidateFilter {
             dirs,
             shaped: Vec::new(),
             shaped_count: 0,
+            order: Vec::new(),
             levelled: Vec::new(),
             levelled_count: 0,
         }
@@ -187,13 +191,33 @@ impl CandidateFilter {
         // frame did so). Below MAX_CANDIDATES (every frame of eval-dev but the crowded) all
         // are tested in frame order and no cap is reached.
         let crowd = self.shaped.len() > MAX_CANDIDATES;
+        self.order.clear();
         if crowd {
-            let area = |x: &(u32, Ellipse)| blobs[x.0 as usize].area;
-            let scatter = |x: &(u32, Ellipse)| x.0.wrapping_mul(0x9e37_79b1);
-            self.shaped
-                .sort_unstable_by(|x, y| area(y).cmp(&area(x)).then(scatter(x).cmp(&scatter(y))));
+            // Area descending, then the scattered order, packed in one integer key (the
+            // hash is a bijection of the index, so keys are distinct and the order is the
+            // one comparing the two fields gives); only the MAX_GREY_TESTS first are needed,
+            // so they are selected before they are sorted. Sorting every blob with the two
+            // lookups at each comparison took 0.84 M instructions a frame on the hard set's
+            // slowest frames (callgrind, docs/detector.md "Worst case").
+            self.order.extend(
+                self.shaped
+                    .iter()
+                    .enumerate()
+                    .map(|(pos, x)| (crowd_key(x.0, blobs[x.0 as usize].area), pos as u32)),
+            );
+            first_sorted(&mut self.order, MAX_GREY_TESTS);
         }
-        for &(i, shape) in self.shaped.iter().take(MAX_GREY_TESTS) {
+        let tested = if crowd {
+            self.order.len()
+        } else {
+            self.shaped.len().min(MAX_GREY_TESTS)
+        };
+        for k in 0..tested {
+            let (i, shape) = if crowd {
+                self.shaped[self.order[k].1 as usize]
+            } else {
+                self.shaped[k]
+            };
             let c = blobs[i as usize].centroid();
             let along = (shape.cos, shape.sin);
             if let Some(levels) =
@@ -389,6 +413,28 @@ fn candidate(
         darkness: b.area as f64 * (paper - ink),
         refined: false,
     })
+}
+
+/// The order a crowd's blobs are tested in, as one integer: area descending, then blob index
+/// `i` in a scattered order (a multiplicative hash, a bijection of `u32`, so no two blobs
+/// share a key).
+fn crowd_key(i: u32, area: u64) -> u64 {
+    let area = area.min(u64::from(u32::MAX));
+    ((u64::from(u32::MAX) - area) << 32) | u64::from(i.wrapping_mul(0x9e37_79b1))
+}
+
+/// Keeps the `n` smallest of `v` (distinct keys), sorted: the prefix a full sort would give,
+/// with the rest only partitioned away.
+fn first_sorted<T: Ord>(v: &mut Vec<T>, n: usize) {
+    if n == 0 {
+        v.clear();
+        return;
+    }
+    if v.len() > n {
+        v.select_nth_unstable(n - 1);
+        v.truncate(n);
+    }
+    v.sort_unstable();
 }
 
 /// `x.ceil()` as a usize, for the window bounds of [`refine`]: 0 for a negative `x` or a NaN,
@@ -707,6 +753,31 @@ mod tests {
             compared += usize::from(want.is_some());
         }
         assert!(compared > 3000, "only {compared} windows measured anything");
+    }
+
+    /// The crowd's integer order is the order of the two-field comparison it replaced (area
+    /// descending, then the scattered index ascending), and the selected prefix is a full
+    /// sort's: fixed-seed random areas, many of them equal (a lattice's dots).
+    #[test]
+    fn crowd_order_is_the_two_field_order() {
+        let mut rng = crate::testutil::XorShift(0x9e37_79b9_7f4a_7c15);
+        for len in [0usize, 1, 5, 300, 1500, 3000] {
+            let blobs: Vec<(u32, u64)> = (0..len)
+                .map(|k| (k as u32 * 3 + 1, 10 + (rng.unit() * 40.0) as u64))
+                .collect();
+            let mut want = blobs.clone();
+            let scatter = |i: u32| i.wrapping_mul(0x9e37_79b1);
+            want.sort_by(|x, y| y.1.cmp(&x.1).then(scatter(x.0).cmp(&scatter(y.0))));
+            want.truncate(MAX_GREY_TESTS);
+            let mut got: Vec<(u64, u32)> = blobs
+                .iter()
+                .enumerate()
+                .map(|(pos, &(i, area))| (crowd_key(i, area), pos as u32))
+                .collect();
+            first_sorted(&mut got, MAX_GREY_TESTS);
+            let got: Vec<(u32, u64)> = got.iter().map(|&(_, pos)| blobs[pos as usize]).collect();
+            assert_eq!(got, want, "{len} blobs");
+        }
     }
 
     fn candidates(c: &GrayImage, cfg: &DetectorConfig) -> Vec<Candidate> {

@@ -55,8 +55,11 @@ const PAIR_DISTANCE_TOL: f64 = 0.22;
 /// Most pair hypotheses verified in one frame: the time budget of recognition. Pairs are
 /// tried largest circle first, so the likeliest marker is verified first; a frame that
 /// matches more pairs (a dot lattice, a perforated panel) keeps the best found within the
-/// budget. eval-dev's frames verify at most 208 (docs/detector.md, "Worst case").
-pub const MAX_HYPOTHESES: usize = 256;
+/// budget. The hypothesis that gave the detection came at most 19th on eval-dev's frames
+/// and 38th on the hard set's positives (one eval-dev frame had 208 to verify before this
+/// cap was lowered from 256; what came after its detection only competed with it, and lost);
+/// docs/detector.md, "Worst case".
+pub const MAX_HYPOTHESES: usize = 128;
 
 /// Recognises the marker among candidates; holds scratch buffers between frames.
 #[derive(Clone, Debug, Default)]
@@ -240,8 +243,17 @@ impl Recognizer {
             let reach = 3.0 * ci.major + 2.0 + 1.0;
             if reach.is_finite() && ci.center.iter().all(|v| v.is_finite()) {
                 self.grid.near(ci.center, reach, &mut partners);
-                let rank = &self.rank;
-                partners.sort_unstable_by_key(|&j| rank[j as usize]);
+                // Sorted as ranks (plain integers) and mapped back, rather than sorted by a
+                // key looked up at every comparison: the same order (ranks are distinct), for
+                // 50 k fewer instructions a frame on the hard set's slowest frames
+                // (callgrind, docs/detector.md "Worst case").
+                for j in partners.iter_mut() {
+                    *j = self.rank[*j as usize];
+                }
+                partners.sort_unstable();
+                for r in partners.iter_mut() {
+                    *r = self.order[*r as usize];
+                }
             } else {
                 partners.extend_from_slice(&self.order);
             }
