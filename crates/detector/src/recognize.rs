@@ -776,6 +776,15 @@ const CROWD_DIAMETER: (f64, f64) = (1.0, 4.0);
 /// cell at the edge shows only part of its crowd.
 const MAX_CROWD: usize = 6;
 
+/// [`MAX_CROWD`] for a marker seen by two circles only (the others beyond the image edge):
+/// half the evidence, so it must stand clearer of dots like its circles. Two circles and
+/// paper at the image edge are what a polka-dot print offers most often: on `--seed 77`'s
+/// marker-free frames, 20 of the 50 false alarms were two-circle ones (polka 24 of 50); at 2
+/// they are 11 (polka 15), and the cut profile (markers across the image edge) keeps 381 of
+/// its 382; on `--seed 80` (checked after) 39 -> 33 false alarms, the cut profile 384 -> 384
+/// (docs/detector.md, "False alarms").
+const MAX_CROWD_TWO: usize = 2;
+
 /// The share of the band round the paper ([`not_in_a_crowd`]'s, `lo..hi` marker units,
 /// sampled at the centres of its 1-unit cells) that `hom` puts inside the image, in front
 /// of the camera (the side of the plane's vanishing line the marker's centre is on).
@@ -848,7 +857,8 @@ fn not_in_a_crowd(
         return Some(());
     }
     // At most MAX_CROWD: the share is at most 1.
-    let limit = (MAX_CROWD as f64 * band_in_view(hom, (lo, hi), size)).ceil() as usize;
+    let most = if h.count() == 2 { MAX_CROWD_TWO } else { MAX_CROWD };
+    let limit = (most as f64 * band_in_view(hom, (lo, hi), size)).ceil() as usize;
     (crowd <= limit).then_some(())
 }
 
