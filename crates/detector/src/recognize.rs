@@ -410,7 +410,7 @@ impl Recognizer {
             if !cfg.allow_two_circles {
                 return None;
             }
-            two_circle_evidence(&h, large, small)?;
+            two_circle_evidence(img, &h, &hom, large, small)?;
         }
         let size_dev = sizes_and_shapes(&h, &hom, cfg)?;
         if count == 4 {
@@ -857,26 +857,113 @@ fn not_in_a_crowd(
         return Some(());
     }
     // At most MAX_CROWD: the share is at most 1.
-    let most = if h.count() == 2 { MAX_CROWD_TWO } else { MAX_CROWD };
+    let most = if h.count() == 2 {
+        MAX_CROWD_TWO
+    } else {
+        MAX_CROWD
+    };
     let limit = (most as f64 * band_in_view(hom, (lo, hi), size)).ceil() as usize;
     (crowd <= limit).then_some(())
 }
 
+/// How far past the smaller circle's edge, marker units, [`two_circle_evidence`] sums its
+/// darkness: clear of every other circle and of the paper's edge (BR, BL and TR are 2 units
+/// or more from both).
+const TWO_CIRCLE_REACH: f64 = 0.6;
+
+/// Where, marker units past the smaller circle's edge, [`two_circle_evidence`] takes its
+/// paper level: just outside the summed window, still on the paper (TR's ring reaches
+/// within 0.05 units of the paper's edge).
+const TWO_CIRCLE_RING: f64 = 0.7;
+
 /// The extra evidence two circles need, the weakest case (a dot grid seen in perspective
 /// offers many pairs): both large enough to be measured well (two small dots are common in
 /// clutter and say little), and a size ratio close to the table's.
-fn two_circle_evidence(h: &Hypothesis, large: Role, small: Role) -> Option<()> {
+///
+/// The smaller circle's darkness is summed again, in a window [`TWO_CIRCLE_REACH`] units
+/// past its edge where `hom` puts it, against the paper on a ring just outside that
+/// ([`TWO_CIRCLE_RING`]): blur spreads a small circle's darkness past the refinement's
+/// window (1.25 times its radius) and its paper ring (1.35 times) lies in the spread, so
+/// both its darkness and its paper come out short, and the more, the smaller the circle
+/// (eval-dev's `seq_034` and `seq_041`, a marker leaving the view at 67 px a frame: its
+/// BL circle at 0.81 and 0.75 of the area its TL circle's implies; 0.96 of it measured so).
+/// The wide measurement counts only where the smaller circle is the more stretched, as blur
+/// leaves it.
+fn two_circle_evidence(
+    img: &GrayView<'_>,
+    h: &Hypothesis,
+    hom: &[[f64; 3]; 3],
+    large: Role,
+    small: Role,
+) -> Option<()> {
     let (cl, cs) = (h.circles[large.index()]?, h.circles[small.index()]?);
     if cs.diameter() < MIN_TWO_CIRCLE_DIAMETER_PX {
         return None;
     }
     let ink = cl.ink.min(cs.ink);
     let area = |c: &Candidate| c.darkness / (c.paper - ink).max(1.0);
-    let s = (area(&cs) / area(&cl)).sqrt() / (small.diameter() / large.diameter());
-    if (s - 1.0).abs() > 0.07 + 0.3 / cs.diameter().max(1.0) {
+    let table = small.diameter() / large.diameter();
+    let tol = 0.07 + 0.3 / cs.diameter().max(1.0);
+    let s = (area(&cs) / area(&cl)).sqrt() / table;
+    if (s - 1.0).abs() <= tol {
+        return Some(());
+    }
+    // Blur stretches the smaller circle the more (its stretch grows as 1 / D^2): without
+    // that sign of it, a short darkness is the dot's own (two-circle phantoms at the image
+    // edge, a random disc and a mirrored print's on seeds 77 and 80, have the larger "circle"
+    // the more stretched).
+    let ratio = |c: &Candidate| c.major / c.minor.max(1e-9);
+    if ratio(&cs) <= ratio(&cl) {
+        return None;
+    }
+    let wide = wide_darkness(img, hom, small, &cs, ink)?;
+    let s_wide = (wide / area(&cl)).sqrt() / table;
+    if (s_wide - 1.0).abs() > tol {
         return None;
     }
     Some(())
+}
+
+/// The area (darkness over contrast against `ink`) of circle `c`, role `role`, summed in a
+/// window round its centre [`TWO_CIRCLE_REACH`] units past its edge at the scale and shape
+/// `hom` gives there, against the median of 16 points on a ring [`TWO_CIRCLE_RING`] units
+/// past its edge; `None` where the ring is out of view or not brighter than `ink`.
+fn wide_darkness(
+    img: &GrayView<'_>,
+    hom: &[[f64; 3]; 3],
+    role: Role,
+    c: &Candidate,
+    ink: f64,
+) -> Option<f64> {
+    const RING: usize = 16;
+    let rho = role.diameter() / 2.0;
+    let j = jacobian_h(hom, role.center());
+    let mut ring = [0.0f64; RING];
+    for (k, v) in ring.iter_mut().enumerate() {
+        let t = k as f64 * 2.0 * PI / RING as f64;
+        let r = rho + TWO_CIRCLE_RING;
+        let d = mul2(&j, [r * t.cos(), r * t.sin()]);
+        *v = img.sample(c.center[0] + d[0], c.center[1] + d[1])?;
+    }
+    ring.sort_unstable_by(f64::total_cmp);
+    let paper = 0.5 * (ring[RING / 2 - 1] + ring[RING / 2]);
+    if !is_positive(paper - ink) {
+        return None;
+    }
+    let r = rho + TWO_CIRCLE_REACH;
+    let cov = congruence(&j, [r * r / 4.0, r * r / 4.0, 0.0]);
+    let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
+    if !is_positive(l2) {
+        return None;
+    }
+    let got = refine(
+        img,
+        c.center,
+        (2.0 * l1.sqrt(), 2.0 * l2.sqrt(), ang),
+        (ink, paper),
+        1.0,
+    )?;
+    Some(got.darkness / (paper - ink))
 }
 
 /// Checks that the marker is not too small to have been seen, that every circle's size
@@ -1390,6 +1477,49 @@ mod tests {
     use crate::marker::{Role, CIRCLES};
     use crate::testutil::{marker, Sheet};
     use crate::{Detector, DetectorConfig, Fit};
+
+    /// A disc of radius 8 px (ink 40 on paper 200) smeared 14 px along x: the refinement's
+    /// window (1.25 times the radius) and its paper ring miss part of the smear, so its
+    /// darkness over the contrast comes out short of the disc's area; the two-circle check's
+    /// wide window (0.6 units past the edge, paper 0.7 units out) gets the area back within
+    /// 4 %. The area is the drawn disc's, pi 8^2.
+    #[test]
+    fn the_wide_window_finds_a_smeared_circles_darkness() {
+        use crate::filter::{refine, WINDOW_SCALE};
+        use crate::GrayView;
+        let (w, h, r, blur) = (96usize, 80usize, 8.0f64, 14.0f64);
+        let c = [48.0, 40.0];
+        let px: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64, (i / w) as f64);
+                // The share of a 14 px segment along x (60 samples) inside the disc.
+                let inside = (0..60)
+                    .filter(|k| {
+                        let dx = x + (f64::from(*k) + 0.5) / 60.0 * blur - blur / 2.0 - c[0];
+                        dx * dx + (y - c[1]) * (y - c[1]) <= r * r
+                    })
+                    .count() as f64
+                    / 60.0;
+                (200.0 - 160.0 * inside).round() as u8
+            })
+            .collect();
+        let img = GrayView::new(&px, w, h).unwrap();
+        // The map that puts BL (diameter 2 units) at `c` with a radius of 8 px.
+        let unit = r / (Role::BL.diameter() / 2.0);
+        let b = Role::BL.center();
+        let hom = [
+            [unit, 0.0, c[0] - unit * b[0]],
+            [0.0, unit, c[1] - unit * b[1]],
+            [0.0, 0.0, 1.0],
+        ];
+        let area = std::f64::consts::PI * r * r;
+        // As the candidate was first measured: its own window and a paper level in the smear.
+        let first = refine(&img, c, (r, r, 0.0), (40.0, 190.0), WINDOW_SCALE).unwrap();
+        let first_area = first.darkness / (190.0 - 40.0);
+        assert!(first_area < 0.93 * area, "{first_area} of {area}");
+        let wide = super::wide_darkness(&img, &hom, Role::BL, &first, 40.0).unwrap();
+        assert!((wide / area - 1.0).abs() < 0.04, "{wide} of {area}");
+    }
 
     fn detect(img: &GrayImage) -> Option<crate::Detection> {
         Detector::new(DetectorConfig::default())

@@ -107,6 +107,48 @@ fn two_circle_views_at_each_edge() {
     check_cut(&cases, Fit::TwoCircles, 2.0);
 }
 
+/// The marker leaving the view sideways fast, 10-18 px during the exposure (object motion
+/// blur: the marker moves, the background does not), two circles seen at mid-exposure: still
+/// a two-circle view. (eval-dev's `seq_034` and `seq_041`, TL and BL in view under 14 px of
+/// smear, lose more of the smaller circle's darkness than these renders do: they pass with
+/// or without the two-circle check's wide window, which
+/// `recognize::tests::the_wide_window_finds_a_smeared_circles_darkness` tests.)
+#[test]
+fn two_circle_views_of_a_marker_leaving_fast() {
+    use Role::{BL, BR, TL, TR};
+    let tol = Tolerance {
+        center_px: 3.0,
+        bearing_deg: None,
+        ..Tolerance::SHARP
+    };
+    let mut failures = Vec::new();
+    let mut total = 0;
+    for (i, travel) in [10.0, 14.0, 18.0].into_iter().enumerate() {
+        for (edge, u, dir, seen) in [
+            ("right", 637.5, 1.0, vec![TL, BL]),
+            ("left", -2.25, -1.0, vec![TR, BR]),
+        ] {
+            let start = pose_at_pixel(0.6, u - dir * travel / 2.0, 240.0);
+            let end = pose_at_pixel(0.6, u + dir * travel / 2.0, 240.0);
+            let case = Case::marker(format!("{edge} edge, {travel} px a frame"), start)
+                .seed(2150 + i as u64);
+            let mut scene = case.scene();
+            scene.targets[0].motion_to = Some(end);
+            let frame = scene.render();
+            let t = truth(&frame);
+            assert_eq!(visible_roles(t), seen, "test setup: {}", case.describe());
+            total += 1;
+            let (det, cands) = detect(&frame);
+            if let Err(e) = check_marker(&case, &frame, det.as_ref(), &cands, &tol) {
+                failures.push(e);
+            } else if let Some(d) = det.filter(|d| d.fit != Fit::TwoCircles) {
+                failures.push(format!("{}: fit {:?}", case.describe(), d.fit));
+            }
+        }
+    }
+    assert_no_failures("two-circle views in motion", total, &failures);
+}
+
 /// One circle just outside an edge: the marker rolled so that circle sticks out, the edge
 /// between it and the others (margins either side: TL 2.7 px at 0.3 m, TR 3.9 px at 0.5 m,
 /// BR 3.9 px at 1 m, BL 5.1 px at 0.6 m). Three centres fix an affine map, which ignores
