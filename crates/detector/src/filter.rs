@@ -426,12 +426,10 @@ fn crowd_key(i: u32, area: u64) -> u64 {
 /// Keeps the `n` smallest of `v` (distinct keys), sorted: the prefix a full sort would give,
 /// with the rest only partitioned away.
 fn first_sorted<T: Ord>(v: &mut Vec<T>, n: usize) {
-    if n == 0 {
-        v.clear();
-        return;
-    }
     if v.len() > n {
-        v.select_nth_unstable(n - 1);
+        if let Some(last) = n.checked_sub(1) {
+            v.select_nth_unstable(last);
+        }
         v.truncate(n);
     }
     v.sort_unstable();

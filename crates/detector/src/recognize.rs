@@ -541,13 +541,7 @@ fn recover_missing(
         let pred = apply_h(hom, role.center());
         let j = jacobian_h(hom, role.center());
         let rho = role.diameter() / 2.0;
-        // The disc's covariance (rho^2 / 4 on the diagonal) through the local map.
-        let cov = congruence(&j, [rho * rho / 4.0, rho * rho / 4.0, 0.0]);
-        let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
-        if !is_positive(l2) {
-            return None;
-        }
-        let (sa, sb) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
+        let (sa, sb, ang) = disc_ellipse(&j, rho)?;
         let margin = sa + 2.0;
         let inside = pred[0] - margin >= 0.0
             && pred[1] - margin >= 0.0
@@ -782,7 +776,7 @@ const MAX_CROWD: usize = 6;
 /// marker-free frames, 20 of the 50 false alarms were two-circle ones (polka 24 of 50); at 2
 /// they are 11 (polka 15), and the cut profile (markers across the image edge) keeps 381 of
 /// its 382; on `--seed 80` (checked after) 39 -> 33 false alarms, the cut profile 384 -> 384
-/// (docs/detector.md, "False alarms").
+/// (docs/detector.md, "Generalization check").
 const MAX_CROWD_TWO: usize = 2;
 
 /// The share of the band round the paper ([`not_in_a_crowd`]'s, `lo..hi` marker units,
@@ -918,10 +912,7 @@ fn two_circle_evidence(
     }
     let wide = wide_darkness(img, hom, small, &cs, ink)?;
     let s_wide = (wide / area(&cl)).sqrt() / table;
-    if (s_wide - 1.0).abs() > tol {
-        return None;
-    }
-    Some(())
+    ((s_wide - 1.0).abs() <= tol).then_some(())
 }
 
 /// The area (darkness over contrast against `ink`) of circle `c`, role `role`, summed in a
@@ -939,9 +930,9 @@ fn wide_darkness(
     let rho = role.diameter() / 2.0;
     let j = jacobian_h(hom, role.center());
     let mut ring = [0.0f64; RING];
+    let r = rho + TWO_CIRCLE_RING;
     for (k, v) in ring.iter_mut().enumerate() {
         let t = k as f64 * 2.0 * PI / RING as f64;
-        let r = rho + TWO_CIRCLE_RING;
         let d = mul2(&j, [r * t.cos(), r * t.sin()]);
         *v = img.sample(c.center[0] + d[0], c.center[1] + d[1])?;
     }
@@ -950,20 +941,22 @@ fn wide_darkness(
     if !is_positive(paper - ink) {
         return None;
     }
-    let r = rho + TWO_CIRCLE_REACH;
-    let cov = congruence(&j, [r * r / 4.0, r * r / 4.0, 0.0]);
+    let window = disc_ellipse(&j, rho + TWO_CIRCLE_REACH)?;
+    let got = refine(img, c.center, window, (ink, paper), 1.0)?;
+    Some(got.darkness / (paper - ink))
+}
+
+/// The image of a disc of `radius` marker units through the local map `j`, as the semi-axes
+/// (major first) and major-axis angle of the ellipse with the same second moments: what
+/// [`refine`] takes as the circle it re-measures. `None` for a degenerate map.
+fn disc_ellipse(j: &M2, radius: f64) -> Option<(f64, f64, f64)> {
+    // The disc's covariance (radius^2 / 4 on the diagonal) through the map.
+    let cov = congruence(j, [radius * radius / 4.0, radius * radius / 4.0, 0.0]);
     let (l1, l2, ang) = crate::geometry::eig_sym2(cov);
     if !is_positive(l2) {
         return None;
     }
-    let got = refine(
-        img,
-        c.center,
-        (2.0 * l1.sqrt(), 2.0 * l2.sqrt(), ang),
-        (ink, paper),
-        1.0,
-    )?;
-    Some(got.darkness / (paper - ink))
+    Some((2.0 * l1.sqrt(), 2.0 * l2.sqrt(), ang))
 }
 
 /// Checks that the marker is not too small to have been seen, that every circle's size
