@@ -1,11 +1,14 @@
 //! 8-connected component labelling over runs of dark pixels, with each component's area,
 //! bounding box and first and second moments accumulated in the same pass.
 //!
-//! Each row's dark pixels are read as runs straight from the bit words (`trailing_zeros`),
-//! runs of adjacent rows that touch (8-connectivity: overlapping or diagonal) are joined in a
-//! union-find forest, and each run's moment sums (closed forms over the run) are added into
-//! its component. A component's ellipse (centre, axes, orientation) then follows from its
-//! sums without another pass over the image.
+//! Each row's dark pixels are read as runs straight from the bit words (`trailing_zeros`).
+//! A run that touches no run of the row above (8-connectivity: overlapping or diagonal)
+//! opens a component; one that touches some joins theirs, and where it touches runs of
+//! different components they are merged (a union-find forest over the components, the older
+//! one kept). Each run's moment sums (closed forms over the run, from prefix sums of `x` and
+//! `x^2`) go straight into its component, and a merge adds one component's sums into the
+//! other's, so one pass down the rows gives every component's sums. A component's ellipse
+//! (centre, axes, orientation) then follows from them without another pass over the image.
 //!
 //! ```
 //! use follower_detector::label::Labeler;
@@ -23,7 +26,6 @@
 //! ```
 
 use crate::threshold::BitImage;
-use std::ops::Range;
 
 /// One run of dark pixels: row `y`, columns `x0..=x1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,51 +91,115 @@ impl Blob {
         self.y_max - self.y_min + 1
     }
 
-    fn add_run(&mut self, r: &Run) {
-        let (x0, x1, y) = (i64::from(r.x0), i64::from(r.x1), i64::from(r.y));
-        let n = x1 - x0 + 1;
-        let sx = (x0 + x1) * n / 2;
-        // The sum of x^2 over x0..=x1: n x0^2 + 2 x0 (0 + 1 + ... + (n-1)) + (0^2 + ... +
-        // (n-1)^2), one division where the difference of two square-pyramidal numbers took
-        // two (exact either way: each quotient is an integer).
-        let m = n - 1;
-        let sxx = n * x0 * x0 + x0 * m * n + m * n * (2 * m + 1) / 6;
-        if self.area == 0 {
-            self.x_min = r.x0;
-            self.x_max = r.x1;
-            self.y_min = r.y;
-            self.y_max = r.y;
-        } else {
-            self.x_min = self.x_min.min(r.x0);
-            self.x_max = self.x_max.max(r.x1);
-            self.y_min = self.y_min.min(r.y);
-            self.y_max = self.y_max.max(r.y);
+    /// The sums of run `r`, from the prefix sums of `x` and `x^2` in `sums`.
+    #[inline(always)]
+    fn of_run(r: &Run, sums: &PrefixSums) -> Blob {
+        let (x0, x1, y) = (r.x0 as usize, r.x1 as usize, i64::from(r.y));
+        let n = (x1 - x0 + 1) as i64;
+        let sx = (sums.x[x1 + 1] - sums.x[x0]) as i64;
+        Blob {
+            area: n as u64,
+            sx,
+            sy: n * y,
+            sxx: (sums.xx[x1 + 1] - sums.xx[x0]) as i64,
+            syy: n * y * y,
+            sxy: sx * y,
+            x_min: r.x0,
+            x_max: r.x1,
+            y_min: r.y,
+            y_max: r.y,
         }
-        self.area += n as u64;
-        self.sx += sx;
-        self.sy += n * y;
-        self.sxx += sxx;
-        self.syy += n * y * y;
-        self.sxy += sx * y;
     }
+
+    /// Adds run `r` (on a row at or below every row of the blob) to a non-empty blob.
+    #[inline(always)]
+    fn add_run(&mut self, r: &Run, sums: &PrefixSums) {
+        let o = Self::of_run(r, sums);
+        self.area += o.area;
+        self.sx += o.sx;
+        self.sy += o.sy;
+        self.sxx += o.sxx;
+        self.syy += o.syy;
+        self.sxy += o.sxy;
+        self.x_min = self.x_min.min(r.x0);
+        self.x_max = self.x_max.max(r.x1);
+        self.y_max = r.y;
+    }
+
+    /// Adds the pixels of `o` (disjoint from this blob's) to this one.
+    fn merge(&mut self, o: &Blob) {
+        self.area += o.area;
+        self.sx += o.sx;
+        self.sy += o.sy;
+        self.sxx += o.sxx;
+        self.syy += o.syy;
+        self.sxy += o.sxy;
+        self.x_min = self.x_min.min(o.x_min);
+        self.x_max = self.x_max.max(o.x_max);
+        self.y_min = self.y_min.min(o.y_min);
+        self.y_max = self.y_max.max(o.y_max);
+    }
+}
+
+/// Prefix sums of `x` and `x^2` over a row: `x[k]` is the sum of `0..k`, `xx[k]` of their
+/// squares, for `k` up to the row's length in bits (a run's sums are two differences).
+#[derive(Clone, Debug, Default)]
+struct PrefixSums {
+    x: Vec<u64>,
+    xx: Vec<u64>,
+}
+
+impl PrefixSums {
+    /// Makes the sums cover `0..=bits`, reusing what was there.
+    fn cover(&mut self, bits: usize) {
+        if self.x.len() == bits + 1 {
+            return;
+        }
+        self.x.clear();
+        self.xx.clear();
+        let (mut s, mut ss) = (0u64, 0u64);
+        for k in 0..=bits as u64 {
+            self.x.push(s);
+            self.xx.push(ss);
+            s += k;
+            ss += k * k;
+        }
+    }
+}
+
+/// One run of a row and the component it joined (the labeller's working form of [`Run`]).
+#[derive(Clone, Copy, Debug)]
+struct Span {
+    x0: u32,
+    x1: u32,
+    label: u32,
 }
 
 /// Labels binary images; holds its run, forest and blob buffers between frames.
 #[derive(Clone, Debug, Default)]
 pub struct Labeler {
-    runs: Vec<Run>,
+    /// The runs of the row above and of this row, with the component each joined.
+    prev: Vec<Span>,
+    cur: Vec<Span>,
+    /// Runs in the last image.
+    run_count: usize,
+    /// Union-find forest over the components opened so far (in the order they opened), and
+    /// their sums (a merged component's sums live in its root's).
     parent: Vec<u32>,
-    blob_of: Vec<u32>,
+    sums: Vec<Blob>,
+    /// The live components, in the order they opened.
     blobs: Vec<Blob>,
+    prefix: PrefixSums,
 }
 
 impl Labeler {
     /// Number of runs in the last image.
     pub fn run_count(&self) -> usize {
-        self.runs.len()
+        self.run_count
     }
 
-    /// The components of the last image, in order of their first run (top to bottom).
+    /// The components of the last image, in order of their first run (top to bottom, then
+    /// left to right).
     pub fn blobs(&self) -> &[Blob] {
         &self.blobs
     }
@@ -141,39 +207,84 @@ impl Labeler {
     /// Labels `img`'s set pixels into 8-connected components.
     #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
     pub fn label(&mut self, img: &BitImage) {
-        self.runs.clear();
+        self.prev.clear();
         self.parent.clear();
+        self.sums.clear();
         self.blobs.clear();
-        let mut prev = 0..0;
+        self.run_count = 0;
+        self.prefix.cover(img.words_per_row() * 64);
         for y in 0..img.height() {
-            let start = self.runs.len();
-            extract_runs(img.row(y), y as u32, &mut self.runs);
-            let cur = start..self.runs.len();
-            for i in cur.clone() {
-                self.parent.push(i as u32);
+            self.cur.clear();
+            join_row(
+                img.row(y),
+                y as u32,
+                &self.prev,
+                &mut self.cur,
+                &mut self.parent,
+                &mut self.sums,
+                &self.prefix,
+            );
+            self.run_count += self.cur.len();
+            std::mem::swap(&mut self.prev, &mut self.cur);
+        }
+        // A component is opened by the first run (in row order) that touches no run above,
+        // and a merge keeps the older one, so the live ones in the order they opened are in
+        // the order of their first run.
+        for (i, (b, &p)) in self.sums.iter().zip(&self.parent).enumerate() {
+            if p as usize == i {
+                self.blobs.push(*b);
             }
-            join_rows(&self.runs, &mut self.parent, prev, cur.clone());
-            prev = cur;
         }
-        // Every run's parent has a smaller index (unions keep the older root, path halving
-        // only shortcuts), so one pass in index order leaves every run pointing at its root.
-        for i in 0..self.parent.len() {
-            let p = self.parent[i] as usize;
-            self.parent[i] = self.parent[p];
+    }
+}
+
+/// Reads row `y`'s runs (`bits`) into `cur`, joining each to the components of the runs of
+/// the row above (`prev`) it touches (8-connectivity: overlapping, or meeting at a corner):
+/// a run touching none opens a component, one touching runs of different components merges
+/// them. Each run's sums go into its component's (`sums`, `parent` the forest over them).
+/// (The runs are read first and joined after: joining each as it was read took 11 % more
+/// instructions, callgrind: 1,282 against 1,155 thousand a frame on 48 of eval-dev's frames.)
+fn join_row(
+    bits: &[u64],
+    y: u32,
+    prev: &[Span],
+    cur: &mut Vec<Span>,
+    parent: &mut Vec<u32>,
+    sums: &mut Vec<Blob>,
+    prefix: &PrefixSums,
+) {
+    for_each_run(bits, |x0, x1| cur.push(Span { x0, x1, label: 0 }));
+    // The first run above that may touch the current run or a later one.
+    let mut a = 0;
+    for span in cur.iter_mut() {
+        let (x0, x1) = (span.x0, span.x1);
+        while a < prev.len() && prev[a].x1 + 1 < x0 {
+            a += 1;
         }
-        // Accumulate each run into its root's component.
-        self.blob_of.clear();
-        self.blob_of.resize(self.runs.len(), u32::MAX);
-        for (run, &root) in self.runs.iter().zip(&self.parent) {
-            let root = root as usize;
-            let mut slot = self.blob_of[root];
-            if slot == u32::MAX {
-                slot = self.blobs.len() as u32;
-                self.blob_of[root] = slot;
-                self.blobs.push(Blob::default());
+        let mut root = u32::MAX;
+        for above in prev[a..].iter().take_while(|p| p.x0 <= x1 + 1) {
+            let r = find(parent, above.label);
+            if root == u32::MAX {
+                root = r;
+            } else if r != root {
+                // Two components meet: the older (smaller index) stays the root and takes
+                // the other's sums.
+                let (lo, hi) = if r < root { (r, root) } else { (root, r) };
+                parent[hi as usize] = lo;
+                let moved = sums[hi as usize];
+                sums[lo as usize].merge(&moved);
+                root = lo;
             }
-            self.blobs[slot as usize].add_run(run);
         }
+        let run = Run { y, x0, x1 };
+        if root == u32::MAX {
+            root = sums.len() as u32;
+            parent.push(root);
+            sums.push(Blob::of_run(&run, prefix));
+        } else {
+            sums[root as usize].add_run(&run, prefix);
+        }
+        span.label = root;
     }
 }
 
@@ -188,54 +299,6 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// Joins the runs `cur` of one row with the touching runs `prev` of the row above
-/// (8-connectivity: overlapping, or meeting at a corner).
-fn join_rows(runs: &[Run], parent: &mut [u32], prev: Range<usize>, cur: Range<usize>) {
-    let base_prev = prev.start;
-    let prev = &runs[prev];
-    let cur_runs = &runs[cur.clone()];
-    let (mut a, mut b) = (0, 0);
-    // Whether run `b` has already been joined to something above.
-    let mut joined = false;
-    while a < prev.len() && b < cur_runs.len() {
-        let (ra, rb) = (prev[a], cur_runs[b]);
-        if ra.x1 + 1 < rb.x0 {
-            a += 1;
-            continue;
-        }
-        if rb.x1 + 1 < ra.x0 {
-            b += 1;
-            joined = false;
-            continue;
-        }
-        let ia = (base_prev + a) as u32;
-        let ib = (cur.start + b) as u32;
-        let root_a = find(parent, ia);
-        if !joined {
-            // A fresh run is its own root: hang it under the older component directly.
-            parent[ib as usize] = root_a;
-            joined = true;
-        } else {
-            let root_b = find(parent, ib);
-            if root_a != root_b {
-                // The older run (smaller index) stays the root.
-                let (lo, hi) = if root_a < root_b {
-                    (root_a, root_b)
-                } else {
-                    (root_b, root_a)
-                };
-                parent[hi as usize] = lo;
-            }
-        }
-        if ra.x1 < rb.x1 {
-            a += 1;
-        } else {
-            b += 1;
-            joined = false;
-        }
-    }
-}
-
 /// Appends the runs of set bits of one bit row.
 ///
 /// Word by word, a run starts at a set bit whose left neighbour is clear and ends at a set
@@ -245,6 +308,13 @@ fn join_rows(runs: &[Run], parent: &mut [u32], prev: Range<usize>, cur: Range<us
 /// state machine with a branch per edge on whether a run was open: labelling took 4 % fewer
 /// instructions, callgrind, docs/detector.md "Worst case".)
 pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
+    for_each_run(row, |x0, x1| out.push(Run { y, x0, x1 }));
+}
+
+/// Calls `f(x0, x1)` for each run of set bits of one bit row, left to right (the walk of
+/// [`extract_runs`], for a caller that uses each run at once).
+#[inline(always)]
+fn for_each_run(row: &[u64], mut f: impl FnMut(u32, u32)) {
     // The start of the run that reached the previous word's top bit, if one did.
     let mut open: Option<u32> = None;
     for (k, &word) in row.iter().enumerate() {
@@ -256,19 +326,11 @@ pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
         if let Some(x0) = open {
             if word & 1 == 0 {
                 // The run ended on the previous word's top bit.
-                out.push(Run {
-                    y,
-                    x0,
-                    x1: base - 1,
-                });
+                f(x0, base - 1);
                 open = None;
             } else if ends != 0 {
                 // It goes on into this word and ends at its first end.
-                out.push(Run {
-                    y,
-                    x0,
-                    x1: base + ends.trailing_zeros(),
-                });
+                f(x0, base + ends.trailing_zeros());
                 ends &= ends - 1;
                 open = None;
             } else {
@@ -279,11 +341,7 @@ pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
             let a = base + starts.trailing_zeros();
             starts &= starts - 1;
             if ends != 0 {
-                out.push(Run {
-                    y,
-                    x0: a,
-                    x1: base + ends.trailing_zeros(),
-                });
+                f(a, base + ends.trailing_zeros());
                 ends &= ends - 1;
             } else {
                 // The last run of the word reaches its top bit.
@@ -294,7 +352,7 @@ pub fn extract_runs(row: &[u64], y: u32, out: &mut Vec<Run>) {
     if let Some(x0) = open {
         // Bits past the width are zero, so a run open at the end ends at the last bit.
         let last = (row.len() * 64) as u32 - 1;
-        out.push(Run { y, x0, x1: last });
+        f(x0, last);
     }
 }
 
@@ -324,8 +382,9 @@ mod tests {
         out
     }
 
-    /// Flood-fill reference labelling: component areas and bounding boxes, sorted.
-    fn components_reference(img: &BitImage) -> Vec<(u64, u32, u32, u32, u32)> {
+    /// Flood-fill reference labelling: each component's area, moment sums and bounding box,
+    /// in the order of its first pixel in raster order (the order of its first run).
+    fn components_reference(img: &BitImage) -> Vec<Blob> {
         let (w, h) = (img.width(), img.height());
         let mut seen = vec![false; w * h];
         let mut out = Vec::new();
@@ -336,13 +395,25 @@ mod tests {
                 }
                 let mut stack = vec![(sx, sy)];
                 seen[sy * w + sx] = true;
-                let (mut n, mut x0, mut x1, mut y0, mut y1) = (0u64, sx, sx, sy, sy);
+                let mut b = Blob {
+                    x_min: sx as u32,
+                    x_max: sx as u32,
+                    y_min: sy as u32,
+                    y_max: sy as u32,
+                    ..Blob::default()
+                };
                 while let Some((x, y)) = stack.pop() {
-                    n += 1;
-                    x0 = x0.min(x);
-                    x1 = x1.max(x);
-                    y0 = y0.min(y);
-                    y1 = y1.max(y);
+                    let (xi, yi) = (x as i64, y as i64);
+                    b.area += 1;
+                    b.sx += xi;
+                    b.sy += yi;
+                    b.sxx += xi * xi;
+                    b.syy += yi * yi;
+                    b.sxy += xi * yi;
+                    b.x_min = b.x_min.min(x as u32);
+                    b.x_max = b.x_max.max(x as u32);
+                    b.y_min = b.y_min.min(y as u32);
+                    b.y_max = b.y_max.max(y as u32);
                     for dy in -1i64..=1 {
                         for dx in -1i64..=1 {
                             let (nx, ny) = (x as i64 + dx, y as i64 + dy);
@@ -356,10 +427,9 @@ mod tests {
                         }
                     }
                 }
-                out.push((n, x0 as u32, x1 as u32, y0 as u32, y1 as u32));
+                out.push(b);
             }
         }
-        out.sort_unstable();
         out
     }
 
@@ -372,8 +442,9 @@ mod tests {
             (17, 300, 12),
             (1000, 16383, 16383),
         ] {
-            let mut b = Blob::default();
-            b.add_run(&Run { y, x0, x1 });
+            let mut sums = PrefixSums::default();
+            sums.cover(16384);
+            let b = Blob::of_run(&Run { y, x0, x1 }, &sums);
             let xs = i64::from(x0)..=i64::from(x1);
             let y = i64::from(y);
             assert_eq!(b.area, (x1 - x0 + 1) as u64);
@@ -440,11 +511,19 @@ mod tests {
                 s ^= s << 13; s ^= s >> 7; s ^= s << 17;
                 if (s % 1000) as f64 / 1000.0 < density { img.set(x, y); }
             }}
+            let want = components_reference(&img);
             let mut l = Labeler::default();
             l.label(&img);
-            let mut got: Vec<_> = l.blobs().iter().map(|b| (b.area, b.x_min, b.x_max, b.y_min, b.y_max)).collect();
-            got.sort_unstable();
-            prop_assert_eq!(got, components_reference(&img));
+            prop_assert_eq!(l.blobs(), &want[..]);
+            prop_assert_eq!(l.run_count(), (0..h).map(|y| { let mut r = Vec::new(); extract_runs(img.row(y), y as u32, &mut r); r.len() }).sum::<usize>());
+            // Buffers holding another image's components give the same result.
+            let mut other = BitImage::default();
+            other.reset(w + 70, h + 5);
+            for y in 0..h + 5 { for x in (y % 3..w + 70).step_by(2) { other.set(x, y); } }
+            let mut reused = Labeler::default();
+            reused.label(&other);
+            reused.label(&img);
+            prop_assert_eq!(reused.blobs(), &want[..]);
         }
     }
 

@@ -2,10 +2,11 @@
 //!
 //! Opening (erosion then dilation with a 3x3 square) removes dark specks and one-pixel
 //! bridges, which splits circles that motion blur has joined, while leaving solid blobs
-//! almost unchanged. Both steps are separable: a horizontal step with word shifts (carrying
-//! bits across word boundaries), then a vertical step combining three rows, 64 pixels per
-//! instruction, all four fused into one pass down the rows ([`open3x3_with`]). Pixels outside
-//! the image count as clear (not dark).
+//! almost unchanged. A 3x3 square is separable and its vertical and horizontal parts commute,
+//! so each step is one vertical combination of three rows (`AND` for the erosion, `OR` for
+//! the dilation, 64 pixels per instruction) followed by one horizontal step with word shifts
+//! (carrying bits across word boundaries), all fused into one pass down the rows
+//! ([`open3x3_with`]). Pixels outside the image count as clear (not dark).
 //!
 //! ```
 //! use follower_detector::morphology::open3x3;
@@ -23,23 +24,43 @@
 
 use crate::threshold::BitImage;
 
-/// Horizontal 3-wide erosion (`AND`) or dilation of one row into `out`, masked to the width
-/// by `last_mask` (bits past the width stay clear). Pixels outside the row count as clear.
+/// Horizontal 3-wide erosion (`AND`) or dilation of every row of `src` (rows of `words`
+/// words) into `out`, masked to the width by `last_mask` (bits past the width stay clear).
+/// Pixels outside a row count as clear.
 #[inline(always)]
-fn horizontal<const AND: bool>(row: &[u64], out: &mut [u64], last_mask: u64) {
-    let n = row.len().min(out.len());
-    let mut prev = 0u64;
-    for k in 0..n {
-        let w = row[k];
-        let next = if k + 1 < n { row[k + 1] } else { 0 };
-        // Bit x of `l` holds pixel x-1, bit x of `r` pixel x+1.
-        let l = (w << 1) | (prev >> 63);
-        let r = (w >> 1) | (next << 63);
-        out[k] = if AND { l & w & r } else { l | w | r };
-        prev = w;
+fn horizontal<const AND: bool>(src: &[u64], out: &mut [u64], words: usize, last_mask: u64) {
+    for (row, out) in src.chunks_exact(words).zip(out.chunks_exact_mut(words)) {
+        let mut prev = 0u64;
+        for k in 0..words {
+            let w = row[k];
+            let next = if k + 1 < words { row[k + 1] } else { 0 };
+            // Bit x of `l` holds pixel x-1, bit x of `r` pixel x+1.
+            let l = (w << 1) | (prev >> 63);
+            let r = (w >> 1) | (next << 63);
+            out[k] = if AND { l & w & r } else { l | w | r };
+            prev = w;
+        }
+        out[words - 1] &= last_mask;
     }
-    if let Some(last) = out[..n].last_mut() {
-        *last &= last_mask;
+}
+
+/// `out[i] = op(src[i - words], src[i], src[i + 1 + words])` for the rows 1 to h - 2 of an
+/// image of `words` words a row (`AND` or `OR`): the vertical step, over the whole image in
+/// one loop the compiler vectorises.
+#[inline(always)]
+fn vertical<const AND: bool>(src: &[u64], out: &mut [u64], words: usize) {
+    let n = src.len();
+    if n < 3 * words {
+        return;
+    }
+    let inner = &mut out[words..n - words];
+    let (up, mid, down) = (
+        &src[..n - 2 * words],
+        &src[words..n - words],
+        &src[2 * words..],
+    );
+    for (((o, &a), &b), &c) in inner.iter_mut().zip(up).zip(mid).zip(down) {
+        *o = if AND { a & b & c } else { a | b | c };
     }
 }
 
@@ -51,23 +72,24 @@ fn last_word_mask(width: usize) -> u64 {
     }
 }
 
-/// Reusable buffers for [`open3x3_with`]: two rings of three rows (the horizontal erosion of
-/// the source rows, the horizontal dilation of the eroded rows) and one eroded row.
+/// Reusable buffers for [`open3x3_with`]: two whole images of words (the vertical steps'
+/// results and the erosion).
 #[derive(Clone, Debug, Default)]
 pub struct OpenBuffers {
-    eroded_h: Vec<u64>,
-    dilated_h: Vec<u64>,
+    columns: Vec<u64>,
     eroded: Vec<u64>,
 }
 
 /// 3x3 opening of `src` into `dst`, reusing `buf`'s allocations (the per-frame form).
 ///
-/// One pass down the rows: each source row is eroded horizontally into a ring of three rows,
-/// the vertical erosion of row `y` combines three of them, its horizontal dilation goes into a
-/// second ring, and output row `y - 1` is the vertical dilation of three of those. Every word
-/// is touched a handful of times and no intermediate image is written (the separable
-/// erode-then-dilate of four whole-image passes took 760 thousand instructions a 640x480
-/// frame; docs/detector.md, "Instruction counts").
+/// A 3x3 square's vertical and horizontal parts commute, so the erosion is the horizontal
+/// erosion of the vertical one (the `AND` of each row with the rows above and below: rows
+/// outside the image are clear, so the first and last erode to nothing), and the dilation
+/// the horizontal dilation of the vertical one: four passes over the frame's words, the two
+/// vertical ones a single vectorised loop each, the two horizontal ones a shift and a carry
+/// a word. (The separable erode-then-dilate with four horizontal and four vertical steps in
+/// whole-image passes took 760 thousand instructions a 640x480 frame, and fused row by row
+/// 457 thousand; docs/detector.md, "Instruction counts".)
 #[inline(never)] // a stage of its own in callgrind's counts (scripts/instructions.sh)
 pub fn open3x3_with(src: &BitImage, dst: &mut BitImage, buf: &mut OpenBuffers) {
     let (w, h) = (src.width(), src.height());
@@ -76,54 +98,38 @@ pub fn open3x3_with(src: &BitImage, dst: &mut BitImage, buf: &mut OpenBuffers) {
     if words == 0 || h == 0 {
         return;
     }
+    let n = words * h;
     let mask = last_word_mask(w);
-    for v in [&mut buf.eroded_h, &mut buf.dilated_h] {
-        v.clear();
-        v.resize(3 * words, 0);
-    }
-    buf.eroded.clear();
-    buf.eroded.resize(words, 0);
-    let ring = |y: usize| (y % 3) * words..(y % 3 + 1) * words;
-
-    horizontal::<true>(src.row(0), &mut buf.eroded_h[ring(0)], mask);
-    for y in 0..h {
-        if y + 1 < h {
-            horizontal::<true>(src.row(y + 1), &mut buf.eroded_h[ring(y + 1)], mask);
+    let src = src.words();
+    // Every word of both is written below but the vertical erosion's first and last rows.
+    buf.columns.resize(n, 0);
+    buf.eroded.resize(n, 0);
+    buf.columns[..words].fill(0);
+    buf.columns[n - words..].fill(0);
+    // Erosion: vertical (rows 0 and h - 1 stay clear), then horizontal.
+    vertical::<true>(src, &mut buf.columns, words);
+    horizontal::<true>(&buf.columns, &mut buf.eroded, words, mask);
+    // Dilation: vertical (the first and last rows have one neighbour inside), then
+    // horizontal.
+    let cols = &mut buf.columns;
+    let er = &buf.eroded;
+    vertical::<false>(er, cols, words);
+    if h == 1 {
+        cols[..words].copy_from_slice(&er[..words]);
+    } else {
+        for ((o, &a), &b) in cols[..words].iter_mut().zip(&er[..words]).zip(&er[words..]) {
+            *o = a | b;
         }
-        // Vertical erosion: rows outside the image are clear, so the first and last rows
-        // erode to nothing.
-        if y == 0 || y + 1 == h {
-            buf.eroded.fill(0);
-        } else {
-            let (a, b, c) = (ring(y - 1), ring(y), ring(y + 1));
-            let he = &buf.eroded_h;
-            for (k, e) in buf.eroded.iter_mut().enumerate() {
-                *e = he[a.start + k] & he[b.start + k] & he[c.start + k];
-            }
-        }
-        horizontal::<false>(&buf.eroded, &mut buf.dilated_h[ring(y)], mask);
-        // Vertical dilation of row y - 1 (rows y - 2 and y are its neighbours).
-        if y >= 1 {
-            dilate_rows(&buf.dilated_h, words, y - 1, h, dst.row_mut(y - 1));
-        }
-    }
-    dilate_rows(&buf.dilated_h, words, h - 1, h, dst.row_mut(h - 1));
-}
-
-/// Output row `y`: the OR of the horizontally dilated rows `y - 1`, `y` and `y + 1` held in
-/// the ring `hd` (rows outside the image clear).
-#[inline(always)]
-fn dilate_rows(hd: &[u64], words: usize, y: usize, h: usize, out: &mut [u64]) {
-    let at = |r: usize| &hd[(r % 3) * words..(r % 3 + 1) * words];
-    let c = at(y);
-    out[..words].copy_from_slice(c);
-    for r in [y.wrapping_sub(1), y + 1] {
-        if r < h {
-            for (o, &v) in out.iter_mut().zip(at(r)) {
-                *o |= v;
-            }
+        let last = n - words;
+        for ((o, &a), &b) in cols[last..]
+            .iter_mut()
+            .zip(&er[last - words..last])
+            .zip(&er[last..])
+        {
+            *o = a | b;
         }
     }
+    horizontal::<false>(&buf.columns, dst.words_mut(), words, mask);
 }
 
 /// 3x3 opening of `src` into `dst` (allocates scratch buffers; see [`open3x3_with`]).

@@ -78,6 +78,18 @@ impl BitImage {
         &mut self.data[y * self.words..(y + 1) * self.words]
     }
 
+    /// Every row's words, row after row (`words_per_row() * height()` of them).
+    #[inline]
+    pub fn words(&self) -> &[u64] {
+        &self.data[..self.words * self.height]
+    }
+
+    /// Every row's words, row after row, mutable.
+    #[inline]
+    pub fn words_mut(&mut self) -> &mut [u64] {
+        &mut self.data[..self.words * self.height]
+    }
+
     /// Whether pixel (`x`, `y`) is set.
     #[inline]
     pub fn get(&self, x: usize, y: usize) -> bool {
