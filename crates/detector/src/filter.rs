@@ -122,9 +122,14 @@ type Levelled = (u32, Ellipse, (f64, f64));
 impl CandidateFilter {
     /// A filter for `cfg`.
     pub fn new(cfg: &DetectorConfig) -> Self {
+        // The ring's directions in bit-reversed order (0, 8, 4, 12, 2, ...): each sample
+        // halves the largest arc not yet seen, so a dark side of the ring shows within a few
+        // samples and the early refusal in `levels_along` comes sooner. Only the sorted
+        // samples are used, so the order changes no result.
         let mut dirs = [[0.0; 2]; RING];
         for (i, d) in dirs.iter_mut().enumerate() {
-            let a = 2.0 * PI * i as f64 / RING as f64;
+            let k = (i as u32).reverse_bits() >> (32 - RING.trailing_zeros());
+            let a = 2.0 * PI * f64::from(k) / RING as f64;
             *d = [a.cos(), a.sin()];
         }
         Self {
@@ -353,18 +358,34 @@ impl CandidateFilter {
         let mut ring = [0.0; RING];
         let mut n = 0;
         let (ra, rb) = (RING_SCALE * a + 0.7, RING_SCALE * bb + 0.7);
+        // A ring that passes has at most a quarter of its samples (n / 4 <= RING / 4) below
+        // its midpoint `mid` below, and `mid` is at least `ink + 0.375 min_contrast` (the
+        // contrast test) and at least `7/6 ink` (the relative contrast test: paper >= 4/3
+        // ink). So once more than RING / 4 samples are below both bounds the ring cannot
+        // pass: it is refused there, without the rest of its samples (the margin keeps
+        // rounding from ever refusing a ring the full test would pass).
+        let floor = (ink + 0.375 * f64::from(self.cfg.min_contrast)).max(ink * (7.0 / 6.0))
+            * (1.0 - 1e-9)
+            - 1e-9;
+        let mut below = 0;
         for d in &self.dirs {
             let p = at(ra * d[0], rb * d[1]);
             if let Some(v) = img.sample(p[0], p[1]) {
                 ring[n] = v;
                 n += 1;
+                if v < floor {
+                    below += 1;
+                    if below > RING / 4 {
+                        return None;
+                    }
+                }
             }
         }
         if n < RING * 3 / 4 {
             return None;
         }
         let ring = &mut ring[..n];
-        ring.sort_unstable_by(f64::total_cmp);
+        insertion_sort(ring);
         let paper = 0.5 * (ring[(n - 1) / 2] + ring[n / 2]);
         let contrast = paper - ink;
         if contrast < 0.75 * f64::from(self.cfg.min_contrast)
@@ -383,6 +404,21 @@ impl CandidateFilter {
             return None;
         }
         Some((ink, paper))
+    }
+}
+
+/// Sorts a ring's samples (at most [`RING`], never NaN) ascending in the order of
+/// `f64::total_cmp`. For 16 values an insertion sort takes about a third of the instructions
+/// of `sort_unstable_by` (callgrind on eval-dev's frames).
+fn insertion_sort(v: &mut [f64]) {
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1].total_cmp(&x).is_gt() {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
     }
 }
 
@@ -646,6 +682,148 @@ mod tests {
     use crate::testutil::{level, Sheet};
     use crate::threshold::{BitImage, Thresholder};
     use follower_scene::{Disc, GrayImage, Target};
+
+    /// [`CandidateFilter::levels`] as it was first written: the ring sampled whole in angle
+    /// order and sorted, no early refusal. The reference the faster one must equal.
+    fn reference_levels(
+        cfg: &DetectorConfig,
+        img: &GrayView<'_>,
+        c: [f64; 2],
+        (a, bb, angle): (f64, f64, f64),
+        global_threshold: Option<u8>,
+    ) -> Option<(f64, f64)> {
+        let (cs, sn) = (angle.cos(), angle.sin());
+        let (u, v) = ([cs, sn], [-sn, cs]);
+        let at = |s: f64, t: f64| [c[0] + s * u[0] + t * v[0], c[1] + s * u[1] + t * v[1]];
+        let mut ink = 0.0;
+        for (s, t) in [(0.0, 0.0), (0.4, 0.0), (-0.4, 0.0), (0.0, 0.4), (0.0, -0.4)] {
+            let p = at(s * a, t * bb);
+            ink += img.sample(p[0], p[1])? / 5.0;
+        }
+        let mut ring = Vec::new();
+        let (ra, rb) = (RING_SCALE * a + 0.7, RING_SCALE * bb + 0.7);
+        for i in 0..RING {
+            let t = 2.0 * PI * i as f64 / RING as f64;
+            let p = at(ra * t.cos(), rb * t.sin());
+            if let Some(v) = img.sample(p[0], p[1]) {
+                ring.push(v);
+            }
+        }
+        let n = ring.len();
+        if n < RING * 3 / 4 {
+            return None;
+        }
+        ring.sort_unstable_by(f64::total_cmp);
+        let paper = 0.5 * (ring[(n - 1) / 2] + ring[n / 2]);
+        let contrast = paper - ink;
+        if contrast < 0.75 * f64::from(cfg.min_contrast) || contrast < MIN_RELATIVE_CONTRAST * paper
+        {
+            return None;
+        }
+        if let Some(t) = global_threshold {
+            if ink > f64::from(t) {
+                return None;
+            }
+        }
+        (ring[n / 4] >= ink + 0.5 * contrast).then_some((ink, paper))
+    }
+
+    #[test]
+    fn the_ring_test_with_its_early_refusal_equals_the_whole_ring_sorted() {
+        // Random grey frames with dark discs and bright and dark blotches, random ellipses
+        // round random centres (many near the edge), both threshold modes: the same
+        // verdict and levels, to the bit.
+        let (w, h) = (64usize, 48usize);
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let (mut passed, mut refused) = (0, 0);
+        for frame in 0..60 {
+            let base = 40 + (next() % 200) as i64;
+            let spots: Vec<(f64, f64, f64, i64)> = (0..6)
+                .map(|_| {
+                    (
+                        (next() % w as u64) as f64,
+                        (next() % h as u64) as f64,
+                        2.0 + (next() % 9) as f64,
+                        (next() % 256) as i64 - base,
+                    )
+                })
+                .collect();
+            let px: Vec<u8> = (0..w * h)
+                .map(|i| {
+                    let (x, y) = ((i % w) as f64, (i / w) as f64);
+                    let mut v = base + (next() % 9) as i64 - 4;
+                    for &(cx, cy, r, d) in &spots {
+                        if (x - cx).powi(2) + (y - cy).powi(2) < r * r {
+                            v += d;
+                        }
+                    }
+                    v.clamp(0, 255) as u8
+                })
+                .collect();
+            let img = GrayView::new(&px, w, h).unwrap();
+            for cfg in [DetectorConfig::default(), DetectorConfig::seed()] {
+                let f = CandidateFilter::new(&cfg);
+                for k in 0..80 {
+                    let c = if k < 40 {
+                        let (cx, cy, _, _) = spots[k % spots.len()];
+                        [cx + (next() % 100) as f64 / 100.0, cy]
+                    } else {
+                        [
+                            (next() % 6400) as f64 / 100.0,
+                            (next() % 4800) as f64 / 100.0,
+                        ]
+                    };
+                    let a = 1.0 + (next() % 1000) as f64 / 100.0;
+                    let bb = a * (0.3 + (next() % 70) as f64 / 100.0);
+                    let angle = (next() % 628) as f64 / 100.0;
+                    let global = (frame % 2 == 0).then_some((next() % 256) as u8);
+                    let got = f.levels(&img, c, (a, bb, angle), global);
+                    let want = reference_levels(&cfg, &img, c, (a, bb, angle), global);
+                    assert_eq!(
+                        got, want,
+                        "frame {frame}, ellipse {k}: {c:?} {a} {bb} {angle}"
+                    );
+                    if got.is_some() {
+                        passed += 1;
+                    } else {
+                        refused += 1;
+                    }
+                }
+            }
+        }
+        // Both verdicts drawn often enough to mean something.
+        assert!(
+            passed > 200 && refused > 2000,
+            "{passed} passed, {refused} refused"
+        );
+    }
+
+    #[test]
+    fn insertion_sort_sorts_as_total_cmp_does() {
+        let mut s = 7u64;
+        for len in 0..=RING {
+            for _ in 0..50 {
+                let mut v: Vec<f64> = (0..len)
+                    .map(|_| {
+                        s = s
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        f64::from((s >> 56) as u8) * 0.5
+                    })
+                    .collect();
+                let mut want = v.clone();
+                want.sort_unstable_by(f64::total_cmp);
+                insertion_sort(&mut v);
+                assert_eq!(v, want);
+            }
+        }
+    }
 
     /// [`refine`] as it was first written, testing every pixel of the row span against the
     /// window: the reference the faster one (inner pixels summed untested) must equal to the
