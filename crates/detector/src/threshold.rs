@@ -382,18 +382,7 @@ impl Thresholder {
         for tyi in 0..ty {
             let y0 = tyi * ts;
             let y1 = (y0 + ts).min(h);
-            self.colmin.copy_from_slice(img.row(y0));
-            self.colmax.copy_from_slice(img.row(y0));
-            for y in y0 + 1..y1 {
-                let r = img.row(y);
-                // Two simple loops vectorise; one loop updating both did not.
-                for (mn, &p) in self.colmin.iter_mut().zip(r) {
-                    *mn = (*mn).min(p);
-                }
-                for (mx, &p) in self.colmax.iter_mut().zip(r) {
-                    *mx = (*mx).max(p);
-                }
-            }
+            column_extremes(img, y0..y1, &mut self.colmin, &mut self.colmax);
             let row = tyi * tx..(tyi + 1) * tx;
             tile_extremes(&self.colmin, &mut self.tmin[row.clone()], ts, u8::min, 255);
             tile_extremes(&self.colmax, &mut self.tmax[row], ts, u8::max, 0);
@@ -472,6 +461,59 @@ impl Thresholder {
             }
         }
         sum.checked_div(n).unwrap_or(0) as u8
+    }
+}
+
+/// Lanes of [`column_extremes`]' strips: two SSE2 or NEON registers of bytes.
+const STRIP: usize = 32;
+
+/// `colmin[x]` and `colmax[x]`: the darkest and brightest level of column `x` over `rows`
+/// of `img` (at least one row).
+///
+/// Strip by strip of [`STRIP`] columns, the strip's running extremes stay in registers down
+/// all the rows (a fixed-width loop the compiler vectorises, on every target), and are
+/// stored once: updating whole rows of extremes in memory, row after row, made the whole
+/// threshold 1,034 thousand instructions a frame against 998 (callgrind on 48 of eval-dev's
+/// frames, docs/detector.md "Instruction counts").
+fn column_extremes(
+    img: &GrayView<'_>,
+    rows: std::ops::Range<usize>,
+    colmin: &mut [u8],
+    colmax: &mut [u8],
+) {
+    let w = img.width();
+    let strips = w / STRIP;
+    for k in 0..strips {
+        let cols = k * STRIP..(k + 1) * STRIP;
+        let mut mn = [u8::MAX; STRIP];
+        let mut mx = [0u8; STRIP];
+        for y in rows.clone() {
+            let r: &[u8; STRIP] = match img.row(y)[cols.clone()].try_into() {
+                Ok(r) => r,
+                Err(_) => continue, // never: the range is STRIP columns long
+            };
+            for i in 0..STRIP {
+                mn[i] = mn[i].min(r[i]);
+                mx[i] = mx[i].max(r[i]);
+            }
+        }
+        colmin[cols.clone()].copy_from_slice(&mn);
+        colmax[cols].copy_from_slice(&mx);
+    }
+    // The columns past the last whole strip.
+    let rest = strips * STRIP..w;
+    colmin[rest.clone()].fill(u8::MAX);
+    colmax[rest.clone()].fill(0);
+    for y in rows {
+        let r = &img.row(y)[rest.clone()];
+        for ((mn, mx), &p) in colmin[rest.clone()]
+            .iter_mut()
+            .zip(&mut colmax[rest.clone()])
+            .zip(r)
+        {
+            *mn = (*mn).min(p);
+            *mx = (*mx).max(p);
+        }
     }
 }
 
@@ -595,6 +637,25 @@ mod tests {
             expand_tiles(&cols[..tiles], &mut row, 8);
             let want: Vec<u8> = (0..cols.len()).map(|x| cols[x / 8]).collect();
             prop_assert_eq!(row, want);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 100, rng_seed: proptest::test_runner::RngSeed::Fixed(9), ..ProptestConfig::default() })]
+        #[test]
+        fn column_extremes_match_a_fold_down_each_column(w in 1usize..150, h in 1usize..10, seed in any::<u64>()) {
+            let mut s = seed | 1;
+            let px: Vec<u8> = (0..w * h).map(|_| { s ^= s << 13; s ^= s >> 7; s ^= s << 17; (s >> 24) as u8 }).collect();
+            let img = GrayView::new(&px, w, h).unwrap();
+            for y0 in 0..h {
+                let (mut mn, mut mx) = (vec![7u8; w], vec![7u8; w]);
+                column_extremes(&img, y0..h, &mut mn, &mut mx);
+                for x in 0..w {
+                    let col = (y0..h).map(|y| px[y * w + x]);
+                    prop_assert_eq!(mn[x], col.clone().min().unwrap());
+                    prop_assert_eq!(mx[x], col.max().unwrap());
+                }
+            }
         }
     }
 
