@@ -5,8 +5,8 @@
 //! A run that touches no run of the row above (8-connectivity: overlapping or diagonal)
 //! opens a component; one that touches some joins theirs, and where it touches runs of
 //! different components they are merged (a union-find forest over the components, the older
-//! one kept). Each run's moment sums (closed forms over the run, from prefix sums of `x` and
-//! `x^2`) go straight into its component, and a merge adds one component's sums into the
+//! one kept). Each run's moment sums (closed forms over the run, the squares from a table of
+//! prefix sums) go straight into its component, and a merge adds one component's sums into the
 //! other's, so one pass down the rows gives every component's sums. A component's ellipse
 //! (centre, axes, orientation) then follows from them without another pass over the image.
 //!
@@ -91,12 +91,13 @@ impl Blob {
         self.y_max - self.y_min + 1
     }
 
-    /// The sums of run `r`, from the prefix sums of `x` and `x^2` in `sums`.
+    /// The sums of run `r` (the sum of `x^2` from the prefix sums in `sums`).
     #[inline(always)]
     fn of_run(r: &Run, sums: &PrefixSums) -> Blob {
         let (x0, x1, y) = (r.x0 as usize, r.x1 as usize, i64::from(r.y));
         let n = (x1 - x0 + 1) as i64;
-        let sx = (sums.x[x1 + 1] - sums.x[x0]) as i64;
+        // (x0 + x1) n is even: one of n and x0 + x1 = 2 x0 + n - 1 is.
+        let sx = ((x0 + x1) as u64 * n as u64 / 2) as i64;
         Blob {
             area: n as u64,
             sx,
@@ -141,27 +142,23 @@ impl Blob {
     }
 }
 
-/// Prefix sums of `x` and `x^2` over a row: `x[k]` is the sum of `0..k`, `xx[k]` of their
-/// squares, for `k` up to the row's length in bits (a run's sums are two differences).
+/// Prefix sums of `x^2` over a row: `xx[k]` is the sum of the squares of `0..k`, for `k` up
+/// to the row's length in bits (a run's sum of squares is one difference).
 #[derive(Clone, Debug, Default)]
 struct PrefixSums {
-    x: Vec<u64>,
     xx: Vec<u64>,
 }
 
 impl PrefixSums {
     /// Makes the sums cover `0..=bits`, reusing what was there.
     fn cover(&mut self, bits: usize) {
-        if self.x.len() == bits + 1 {
+        if self.xx.len() == bits + 1 {
             return;
         }
-        self.x.clear();
         self.xx.clear();
-        let (mut s, mut ss) = (0u64, 0u64);
+        let mut ss = 0u64;
         for k in 0..=bits as u64 {
-            self.x.push(s);
             self.xx.push(ss);
-            s += k;
             ss += k * k;
         }
     }
@@ -254,15 +251,18 @@ fn join_row(
     prefix: &PrefixSums,
 ) {
     for_each_run(bits, |x0, x1| cur.push(Span { x0, x1, label: 0 }));
-    // The first run above that may touch the current run or a later one.
-    let mut a = 0;
+    // The runs above from the first that may touch the current run or a later one.
+    let mut above_rest = prev;
     for span in cur.iter_mut() {
         let (x0, x1) = (span.x0, span.x1);
-        while a < prev.len() && prev[a].x1 + 1 < x0 {
-            a += 1;
+        while let Some((first, rest)) = above_rest.split_first() {
+            if first.x1 + 1 >= x0 {
+                break;
+            }
+            above_rest = rest;
         }
         let mut root = u32::MAX;
-        for above in prev[a..].iter().take_while(|p| p.x0 <= x1 + 1) {
+        for above in above_rest.iter().take_while(|p| p.x0 <= x1 + 1) {
             let r = find(parent, above.label);
             if root == u32::MAX {
                 root = r;
