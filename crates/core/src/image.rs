@@ -114,7 +114,9 @@ impl<'a> GrayView<'a> {
 
     /// Bilinearly interpolated intensity at a sub-pixel position (pixel centres at integer
     /// coordinates), or `None` outside the image.
-    #[inline(always)] // the filters call it in their hot loop: inlined there it took a tenth fewer of their instructions (docs/detector.md, "Instruction counts")
+    // Always inlined: the detector's filters call it in their hot loop, where inlined it
+    // took a tenth fewer of their instructions (docs/detector.md, "Instruction counts").
+    #[inline(always)]
     pub fn sample(&self, x: f64, y: f64) -> Option<f64> {
         // The interior, where the pixel at (floor x, floor y) has a right and a lower
         // neighbour: `floor(x) + 1 < width` is `x < width - 1` for x >= 0, so the test is
