@@ -5,7 +5,7 @@
 //! almost unchanged. A 3x3 square is separable and its vertical and horizontal parts commute,
 //! so each step is one vertical combination of three rows (`AND` for the erosion, `OR` for
 //! the dilation, 64 pixels per instruction) followed by one horizontal step with word shifts
-//! (carrying bits across word boundaries), all fused into one pass down the rows
+//! (carrying bits across word boundaries): four passes over the frame's words, no more
 //! ([`open3x3_with`]). Pixels outside the image count as clear (not dark).
 //!
 //! ```
@@ -44,7 +44,7 @@ fn horizontal<const AND: bool>(src: &[u64], out: &mut [u64], words: usize, last_
     }
 }
 
-/// `out[i] = op(src[i - words], src[i], src[i + 1 + words])` for the rows 1 to h - 2 of an
+/// `out[i] = op(src[i - words], src[i], src[i + words])` for the rows 1 to h - 2 of an
 /// image of `words` words a row (`AND` or `OR`): the vertical step, over the whole image in
 /// one loop the compiler vectorises.
 #[inline(always)]
