@@ -41,6 +41,7 @@ use axum::middleware::{self, Next};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
+use axum::serve::ListenerExt;
 use axum::Router;
 use follower_runtime::live::{Live, Telemetry};
 use tokio::sync::{watch, Notify};
@@ -171,6 +172,7 @@ impl WebServer {
                         resolution,
                     ));
                     let router = router(app);
+                    let listener = listener.tap_io(bound_send_buffer);
                     tokio::select! {
                         r = axum::serve(listener, router) => {
                             if let Err(e) = r {
@@ -304,6 +306,25 @@ async fn events(State(app): State<App>) -> impl IntoResponse {
         Some((Ok::<_, std::convert::Infallible>(event), rx))
     });
     Sse::new(stream).keep_alive(KeepAlive::default())
+}
+
+/// The most bytes the kernel may hold unsent for one connection (`SO_SNDBUF`; Linux
+/// doubles it for its bookkeeping): about one of the stream's parts (26 KB for a textured
+/// 640x480 frame at [`stream::QUALITY`]), so a viewer gets the newest frame, not a queue of
+/// old ones; 32 KB in flight still carries the stream's 10 parts a second over a link with a
+/// round trip of 100 ms. Without a bound
+/// the kernel grows a connection's send buffer to megabytes, and a client that stops reading
+/// would hold a growing backlog of old frames instead of getting the newest one when it
+/// reads again; with it the stream's writer finds the socket full within a few parts and
+/// skips frames for that client (`stream::body`).
+pub const SEND_BUFFER_BYTES: usize = 16 * 1024;
+
+/// Bounds an accepted connection's send buffer to [`SEND_BUFFER_BYTES`]; a refusal is
+/// logged and the connection served as it is.
+fn bound_send_buffer(tcp: &mut tokio::net::TcpStream) {
+    if let Err(e) = socket2::SockRef::from(&*tcp).set_send_buffer_size(SEND_BUFFER_BYTES) {
+        tracing::debug!("live view: cannot bound a connection's send buffer: {e}");
+    }
 }
 
 async fn stream_mjpg(State(app): State<App>) -> Response {

@@ -161,7 +161,11 @@ fn request(addr: SocketAddr, method: &str, path: &str, headers: &[&str]) -> (u16
 
 /// Opens the stream; the reader positioned after the response's headers.
 fn open_stream(addr: SocketAddr, query: &str) -> BufReader<TcpStream> {
-    let mut s = TcpStream::connect(addr).unwrap();
+    open_stream_on(TcpStream::connect(addr).unwrap(), query)
+}
+
+/// [`open_stream`] on a connection made by the caller.
+fn open_stream_on(mut s: TcpStream, query: &str) -> BufReader<TcpStream> {
     s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
     write!(s, "GET /stream.mjpg{query} HTTP/1.1\r\nHost: test\r\n\r\n").unwrap();
     let mut r = BufReader::new(s);
@@ -225,22 +229,20 @@ fn next_part(r: &mut BufReader<TcpStream>) -> (u64, Vec<u8>) {
     }
 }
 
-/// Shrinks `s`'s receive buffer to 4 KiB (the kernel doubles it, and keeps a floor).
-fn shrink_receive_buffer(s: &TcpStream) {
-    use std::os::fd::AsRawFd;
-    let size: libc::c_int = 4096;
-    // SAFETY: `s` owns a valid socket descriptor for the duration of the call, and the
-    // option's value is a c_int whose size is passed with it.
-    let r = unsafe {
-        libc::setsockopt(
-            s.as_raw_fd(),
-            libc::SOL_SOCKET,
-            libc::SO_RCVBUF,
-            (&size as *const libc::c_int).cast(),
-            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
-        )
-    };
-    assert_eq!(r, 0, "setsockopt: {}", std::io::Error::last_os_error());
+/// A connection to `addr` whose receive buffer is 4 KiB from the start: set before the
+/// connection is made, so the window it advertises never exceeds it (set after, the window
+/// the kernel has already offered stays open, and a stalled reader's socket holds dozens
+/// of parts).
+fn connect_with_small_receive_buffer(addr: SocketAddr) -> TcpStream {
+    let socket = socket2::Socket::new(
+        socket2::Domain::for_address(addr),
+        socket2::Type::STREAM,
+        Some(socket2::Protocol::TCP),
+    )
+    .unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    socket.connect(&addr.into()).unwrap();
+    socket.into()
 }
 
 #[test]
@@ -450,10 +452,10 @@ fn stop_reaches_the_motors_at_once_and_holds_until_resume() {
 fn a_stalled_stream_client_holds_up_neither_the_loop_nor_the_other_clients() {
     let rig = Rig::start(None);
     rig.wait_moving();
-    // A client that opens the stream and never reads: with a 4 KiB receive buffer its
-    // socket fills within the first frame and stays full.
-    let stalled = open_stream(rig.addr(), "");
-    shrink_receive_buffer(stalled.get_ref());
+    // A client that opens the stream and never reads: with a 4 KiB receive buffer, and the
+    // server's send buffer bounded (`follower_web::SEND_BUFFER_BYTES`), its connection holds
+    // a few parts (4.4 KB each here) and stays full.
+    let stalled = open_stream_on(connect_with_small_receive_buffer(rig.addr()), "");
     let mut reader = open_stream(rig.addr(), "");
     let (first, jpeg) = next_part(&mut reader);
     let img = image::load_from_memory(&jpeg).unwrap();
