@@ -166,10 +166,18 @@ impl Hypothesis {
     }
 
     /// The measured circle nearest to `p` (marker units).
+    /// The first of equally near ones, as `Iterator::min_by` gives, but each distance
+    /// computed once (min_by computed two a comparison: paper checks ask this for every
+    /// paper point of every hypothesis they test).
     fn nearest(&self, p: P2) -> Option<Candidate> {
-        self.seen()
-            .min_by(|a, b| norm(sub(p, a.0.center())).total_cmp(&norm(sub(p, b.0.center()))))
-            .map(|(_, c)| c)
+        let mut best: Option<(f64, Candidate)> = None;
+        for (role, c) in self.seen() {
+            let d = norm(sub(p, role.center()));
+            if best.is_none_or(|(b, _)| d < b) {
+                best = Some((d, c));
+            }
+        }
+        best.map(|(_, c)| c)
     }
 
     /// Marker centres and measured image centres of the seen circles, in role order.
@@ -1512,6 +1520,38 @@ mod tests {
         assert!(first_area < 0.93 * area, "{first_area} of {area}");
         let wide = super::wide_darkness(&img, &hom, Role::BL, &first, 40.0).unwrap();
         assert!((wide / area - 1.0).abs() < 0.04, "{wide} of {area}");
+    }
+
+    #[test]
+    fn nearest_is_the_first_of_the_nearest_seen_circles() {
+        // Every subset of the circles seen, points on a fine grid over the marker and past it
+        // (many exactly as near two centres as each other): the circle `min_by` over the
+        // distances picks, the first of equals.
+        let (full, _) = stretched(|_| [0.0; 3]);
+        for mask in 0u32..16 {
+            let mut h = super::Hypothesis {
+                circles: [None; 4],
+                taken: [None; 4],
+            };
+            for role in Role::ALL {
+                if mask >> role.index() & 1 == 1 {
+                    h.circles[role.index()] = full.circles[role.index()];
+                }
+            }
+            for i in -10..=30 {
+                for j in -10..=30 {
+                    let p = [f64::from(i) * 0.5 - 1.0, f64::from(j) * 0.5 - 1.0];
+                    let want = h
+                        .seen()
+                        .min_by(|a, b| {
+                            super::norm(super::sub(p, a.0.center()))
+                                .total_cmp(&super::norm(super::sub(p, b.0.center())))
+                        })
+                        .map(|(_, c)| c);
+                    assert_eq!(h.nearest(p), want, "mask {mask:04b}, {p:?}");
+                }
+            }
+        }
     }
 
     fn detect(img: &GrayImage) -> Option<crate::Detection> {
