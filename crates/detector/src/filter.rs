@@ -123,9 +123,9 @@ impl CandidateFilter {
     /// A filter for `cfg`.
     pub fn new(cfg: &DetectorConfig) -> Self {
         // The ring's directions in bit-reversed order (0, 8, 4, 12, 2, ...): each sample
-        // halves the largest arc not yet seen, so a dark side of the ring shows within a few
-        // samples and the early refusal in `levels_along` comes sooner. Only the sorted
-        // samples are used, so the order changes no result.
+        // halves the largest arc not yet seen, meant to show a dark side of the ring within
+        // a few samples for the early refusal in `levels_along` (not measured against the
+        // angle order). Only the sorted samples are used, so the order changes no result.
         let mut dirs = [[0.0; 2]; RING];
         for (i, d) in dirs.iter_mut().enumerate() {
             let k = (i as u32).reverse_bits() >> (32 - RING.trailing_zeros());
@@ -408,8 +408,9 @@ impl CandidateFilter {
 }
 
 /// Sorts a ring's samples (at most [`RING`], never NaN) ascending in the order of
-/// `f64::total_cmp`. For 16 values an insertion sort takes about a third of the instructions
-/// of `sort_unstable_by` (callgrind on eval-dev's frames).
+/// `f64::total_cmp`. `sort_unstable_by` took about 940 instructions a ring (callgrind on
+/// eval-dev's frames); this sort's own count was not taken apart from the early refusal's
+/// (the two together: filters 941 -> 755 thousand instructions a frame).
 fn insertion_sort(v: &mut [f64]) {
     for i in 1..v.len() {
         let x = v[i];

@@ -112,16 +112,13 @@ impl Blob {
         }
     }
 
-    /// Adds run `r` (on a row at or below every row of the blob) to a non-empty blob.
+    /// Adds run `r` (on a row at or below every row of the blob) to a non-empty blob: the
+    /// sums as [`Blob::merge`] adds them, the box without the rows' min and max a run below
+    /// cannot move (through `merge`, labelling took 1,134 thousand instructions a frame
+    /// against 1,075, callgrind on 48 of eval-dev's frames).
     #[inline(always)]
     fn add_run(&mut self, r: &Run, sums: &PrefixSums) {
-        let o = Self::of_run(r, sums);
-        self.area += o.area;
-        self.sx += o.sx;
-        self.sy += o.sy;
-        self.sxx += o.sxx;
-        self.syy += o.syy;
-        self.sxy += o.sxy;
+        self.add_sums(&Self::of_run(r, sums));
         self.x_min = self.x_min.min(r.x0);
         self.x_max = self.x_max.max(r.x1);
         self.y_max = r.y;
@@ -129,16 +126,22 @@ impl Blob {
 
     /// Adds the pixels of `o` (disjoint from this blob's) to this one.
     fn merge(&mut self, o: &Blob) {
+        self.add_sums(o);
+        self.x_min = self.x_min.min(o.x_min);
+        self.x_max = self.x_max.max(o.x_max);
+        self.y_min = self.y_min.min(o.y_min);
+        self.y_max = self.y_max.max(o.y_max);
+    }
+
+    /// Adds `o`'s area and moment sums to this blob's (not its box).
+    #[inline(always)]
+    fn add_sums(&mut self, o: &Blob) {
         self.area += o.area;
         self.sx += o.sx;
         self.sy += o.sy;
         self.sxx += o.sxx;
         self.syy += o.syy;
         self.sxy += o.sxy;
-        self.x_min = self.x_min.min(o.x_min);
-        self.x_max = self.x_max.max(o.x_max);
-        self.y_min = self.y_min.min(o.y_min);
-        self.y_max = self.y_max.max(o.y_max);
     }
 }
 
@@ -150,16 +153,18 @@ struct PrefixSums {
 }
 
 impl PrefixSums {
-    /// Makes the sums cover `0..=bits`, reusing what was there.
+    /// Makes the sums cover at least `0..=bits`, extending what was there (a tracked search
+    /// window changes width from frame to frame; the table only ever grows to the widest).
     fn cover(&mut self, bits: usize) {
-        if self.xx.len() == bits + 1 {
-            return;
-        }
-        self.xx.clear();
-        let mut ss = 0u64;
-        for k in 0..=bits as u64 {
+        let mut k = self.xx.len() as u64;
+        let mut ss = match self.xx.last() {
+            Some(&last) => last + (k - 1) * (k - 1),
+            None => 0,
+        };
+        while self.xx.len() <= bits {
             self.xx.push(ss);
             ss += k * k;
+            k += 1;
         }
     }
 }
@@ -454,6 +459,19 @@ mod tests {
             assert_eq!(b.syy, y * y * b.area as i64);
             assert_eq!(b.sxy, xs.map(|x| x * y).sum::<i64>());
         }
+    }
+
+    #[test]
+    fn prefix_sums_grow_to_the_widest_row_and_keep_their_values() {
+        let mut p = PrefixSums::default();
+        for bits in [5, 70, 3, 640, 64, 1000] {
+            p.cover(bits);
+            assert!(p.xx.len() > bits);
+            for (k, &v) in p.xx.iter().enumerate() {
+                assert_eq!(v, (0..k as u64).map(|i| i * i).sum::<u64>(), "k = {k}");
+            }
+        }
+        assert_eq!(p.xx.len(), 1001);
     }
 
     #[test]
