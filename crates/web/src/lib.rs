@@ -313,7 +313,8 @@ async fn events(State(app): State<App>) -> impl IntoResponse {
 /// 640x480 frame at [`stream::QUALITY`]), so a viewer gets the newest frame, not a queue of
 /// old ones; 32 KB in flight still carries the stream's 10 parts a second over a link with a
 /// round trip of 100 ms. Without a bound
-/// the kernel grows a connection's send buffer to megabytes, and a client that stops reading
+/// the kernel grows a connection's send buffer up to `net.ipv4.tcp_wmem`'s maximum (4 MiB on
+/// Debian's defaults), and a client that stops reading
 /// would hold a growing backlog of old frames instead of getting the newest one when it
 /// reads again; with it the stream's writer finds the socket full within a few parts and
 /// skips frames for that client (`stream::body`).
