@@ -309,15 +309,14 @@ async fn events(State(app): State<App>) -> impl IntoResponse {
 }
 
 /// The most bytes the kernel may hold unsent for one connection (`SO_SNDBUF`; Linux
-/// doubles it for its bookkeeping): about one of the stream's parts (26 KB for a textured
-/// 640x480 frame at [`stream::QUALITY`]), so a viewer gets the newest frame, not a queue of
-/// old ones; 32 KB in flight still carries the stream's 10 parts a second over a link with a
-/// round trip of 100 ms. Without a bound
+/// doubles it for its bookkeeping): about one of the stream's parts (`samples/follow`'s
+/// first frame is 26 KB as a quality-80 JPEG, measured with Pillow), so a viewer gets the
+/// newest frame, not a queue of old ones; 32 KB in flight still carries the stream's 10 parts
+/// a second over a link with a round trip of 100 ms (320 KB/s against 260). Without a bound
 /// the kernel grows a connection's send buffer up to `net.ipv4.tcp_wmem`'s maximum (4 MiB on
-/// Debian's defaults), and a client that stops reading
-/// would hold a growing backlog of old frames instead of getting the newest one when it
-/// reads again; with it the stream's writer finds the socket full within a few parts and
-/// skips frames for that client (`stream::body`).
+/// Debian's defaults), and a client that stops reading would hold a backlog of old frames
+/// instead of getting the newest one when it reads again; with it the stream's writer finds
+/// the socket full within a few parts and skips frames for that client (`stream::body`).
 pub const SEND_BUFFER_BYTES: usize = 16 * 1024;
 
 /// Bounds an accepted connection's send buffer to [`SEND_BUFFER_BYTES`]; a refusal is
