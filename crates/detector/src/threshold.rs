@@ -170,21 +170,18 @@ pub fn pack_less_than_scalar(row: &[u8], thr: &[u8], out: &mut [u64]) {
     for (k, w) in out.iter_mut().enumerate() {
         let start = k * 64;
         let end = (start + 64).min(row.len());
-        let mut m = 0u64;
-        for (i, (&p, &t)) in row[start..end].iter().zip(&thr[start..end]).enumerate() {
-            m |= u64::from(p < t) << i;
-        }
-        *w = m;
+        *w = pack_word_scalar(&row[start..end], &thr[start..end]);
     }
 }
 
 /// Packs `row[x] < thr[x]` into bits, 64 pixels per word: the hot loop of binarisation.
 ///
 /// Full words go through a vector kernel where the target has one (SSE2 on x86_64, NEON on
-/// aarch64: both are part of the baseline, so no run-time detection is needed); the tail,
-/// and other targets, use [`pack_less_than_scalar`]. The kernels are bit-exact with the
-/// scalar reference (tested). Measured on the eval frames (640x480, x86_64): the scalar
-/// loop took about 100 us a frame, which is why this kernel exists.
+/// aarch64: both are part of the baseline, so no run-time detection is needed), and through
+/// [`pack64_portable`], which the compiler vectorises, on other targets (armv7, whose NEON
+/// intrinsics are not stable Rust); the tail uses [`pack_less_than_scalar`]. The kernels are
+/// bit-exact with the scalar reference (tested). Measured on the eval frames (640x480,
+/// x86_64): the scalar loop took about 100 us a frame, which is why this kernel exists.
 #[inline]
 pub fn pack_less_than(row: &[u8], thr: &[u8], out: &mut [u64]) {
     let n = row.len().min(thr.len());
@@ -211,11 +208,80 @@ pub fn pack_less_than(row: &[u8], thr: &[u8], out: &mut [u64]) {
     }
     #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
     {
-        pack_less_than_scalar(&row[..full * 64], &thr[..full * 64], &mut out[..full]);
+        for ((w, p), t) in out[..full]
+            .iter_mut()
+            .zip(row.chunks_exact(64))
+            .zip(thr.chunks_exact(64))
+        {
+            *w = pack64_portable(p, t);
+        }
     }
     if full < out.len() {
         pack_less_than_scalar(&row[full * 64..n], &thr[full * 64..n], &mut out[full..]);
     }
+}
+
+/// Each bit's weight in its byte: pixel `i` of a 64-pixel word sets bit `i % 8` of byte
+/// `i / 8`.
+const BIT_OF_BYTE: [u8; 64] = {
+    let mut w = [0u8; 64];
+    let mut i = 0;
+    while i < 64 {
+        w[i] = 1 << (i % 8);
+        i += 1;
+    }
+    w
+};
+
+/// 64 pixels of `p < t` as a bit mask, in plain Rust the compiler vectorises: one
+/// compare-and-mask loop over the 64 lanes (each lane keeps its pixel's bit of its byte,
+/// [`BIT_OF_BYTE`]), then each 8 lanes summed into their byte (the bits are disjoint, so the
+/// sum is their OR): the two 4-lane halves added, and the 4 bytes of that summed by one
+/// multiplication into the top byte.
+///
+/// This is armv7's kernel (with `+neon`: NEON compares and masks 16 lanes an instruction):
+/// counted under qemu (`scripts/pi-instructions.sh --target armv7`), the threshold stage took
+/// 4,633 thousand instructions a frame with [`pack_less_than_scalar`] there, which LLVM
+/// vectorises two pixels at a time (about 11 instructions a pixel), and about 1.1 a pixel
+/// with this one (scalar elsewhere, bit-exact: tested on every target).
+///
+/// ```
+/// # use follower_detector::threshold::pack64_portable;
+/// let mut p = [200u8; 64];
+/// let t = [100u8; 64];
+/// p[0] = 0; // dark: 0 < 100
+/// p[9] = 99;
+/// p[63] = 50;
+/// assert_eq!(pack64_portable(&p, &t), 1 | 1 << 9 | 1 << 63);
+/// ```
+#[inline]
+pub fn pack64_portable(p: &[u8], t: &[u8]) -> u64 {
+    let (Ok(p), Ok(t)) = (<&[u8; 64]>::try_from(p), <&[u8; 64]>::try_from(t)) else {
+        return pack_word_scalar(p, t);
+    };
+    let mut m = [0u8; 64];
+    for i in 0..64 {
+        m[i] = if p[i] < t[i] { BIT_OF_BYTE[i] } else { 0 };
+    }
+    let mut w = 0u64;
+    for (b, g) in m.chunks_exact(8).enumerate() {
+        let lo = u32::from_le_bytes([g[0], g[1], g[2], g[3]]);
+        let hi = u32::from_le_bytes([g[4], g[5], g[6], g[7]]);
+        // Disjoint bits: the byte-wise sums never carry, and the multiplication adds the
+        // four bytes (at most 255) into the top one.
+        let byte = (lo + hi).wrapping_mul(0x0101_0101) >> 24;
+        w |= u64::from(byte) << (8 * b);
+    }
+    w
+}
+
+/// Up to 64 pixels of `p < t` as a bit mask (the scalar reference for one word).
+fn pack_word_scalar(p: &[u8], t: &[u8]) -> u64 {
+    let mut m = 0u64;
+    for (i, (&p, &t)) in p.iter().zip(t).take(64).enumerate() {
+        m |= u64::from(p < t) << i;
+    }
+    m
 }
 
 /// 64 bytes of `p < t` as a bit mask (SSE2).
@@ -620,6 +686,28 @@ mod tests {
             pack_less_than_scalar(&row, &thr, &mut b);
             prop_assert_eq!(a, b);
         }
+
+        /// The portable kernel (armv7's), checked on every target: thresholds at, one above
+        /// and one below each pixel, and anywhere, with the extremes 0 and 255 drawn often.
+        #[test]
+        fn portable_kernel_is_bit_exact(
+            px in proptest::collection::vec(prop_oneof![Just(0u8), Just(255u8), any::<u8>()], 64),
+            offsets in proptest::collection::vec(prop_oneof![Just(0i16), Just(1), Just(-1), -255i16..=255], 64),
+        ) {
+            let thr: Vec<u8> = px.iter().zip(&offsets).map(|(&p, &o)| (i16::from(p) + o).clamp(0, 255) as u8).collect();
+            prop_assert_eq!(pack64_portable(&px, &thr), pack_word_scalar(&px, &thr));
+        }
+    }
+
+    #[test]
+    fn portable_kernel_sets_each_bit_alone() {
+        for i in 0..64 {
+            let mut p = [128u8; 64];
+            p[i] = 127;
+            assert_eq!(pack64_portable(&p, &[128u8; 64]), 1u64 << i, "pixel {i}");
+        }
+        assert_eq!(pack64_portable(&[0u8; 64], &[1u8; 64]), u64::MAX);
+        assert_eq!(pack64_portable(&[255u8; 64], &[255u8; 64]), 0);
     }
 
     proptest! {
