@@ -124,17 +124,17 @@ impl<'a> GrayView<'a> {
         // this ten thousand times on a crowded frame: this order takes a fifth fewer
         // instructions than converting first (callgrind on the hard set's slow frames,
         // docs/detector.md "Worst case"); the value is the same to the bit.
-        // Lengths and coordinates go through i64, whose conversions to and from f64 are one
-        // instruction each on x86_64 (usize's take six); a slice is never longer than
-        // i64::MAX bytes, so no length changes.
+        // Lengths and coordinates go through `SampleIndex`, whose conversions to and from
+        // f64 are one instruction each (i64 on 64-bit targets, usize on 32-bit ones); no
+        // length changes in the conversion.
         let (x_end, y_end) = (
-            self.width.saturating_sub(1) as i64 as f64,
-            self.height.saturating_sub(1) as i64 as f64,
+            self.width.saturating_sub(1) as SampleIndex as f64,
+            self.height.saturating_sub(1) as SampleIndex as f64,
         );
         if x >= 0.0 && y >= 0.0 && x < x_end && y < y_end {
             // Truncation is the floor here (both are at least 0), and it is one instruction
             // where `floor` is a libm call (x86_64 without SSE4.1).
-            let (xi, yi) = (x as i64, y as i64);
+            let (xi, yi) = (x as SampleIndex, y as SampleIndex);
             let (fx, fy) = (x - xi as f64, y - yi as f64);
             let (x0, y0) = (xi as usize, yi as usize);
             let i = y0 * self.stride + x0;
@@ -156,6 +156,19 @@ impl<'a> GrayView<'a> {
         None
     }
 }
+
+/// The integer [`GrayView::sample`] converts coordinates and lengths through: one whose
+/// conversions to and from f64 are single instructions. On 64-bit targets that is i64 (x86_64
+/// converts a usize in six; a slice is never longer than i64::MAX bytes); on 32-bit ones it
+/// is usize itself, where i64's conversions are library calls (`__aeabi_l2d`, `__aeabi_d2lz`:
+/// 633 thousand of armv7's instructions a frame on eval-dev, counted under qemu with
+/// `scripts/pi-instructions.sh`). Every value converted is at most the image's width or
+/// height, so both give the same results to the bit.
+#[cfg(target_pointer_width = "64")]
+type SampleIndex = i64;
+/// See the 64-bit definition.
+#[cfg(not(target_pointer_width = "64"))]
+type SampleIndex = usize;
 
 #[cfg(test)]
 mod tests {
