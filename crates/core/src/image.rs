@@ -136,6 +136,8 @@ impl<'a> GrayView<'a> {
             // where `floor` is a libm call (x86_64 without SSE4.1).
             let (xi, yi) = (x as SampleIndex, y as SampleIndex);
             let (fx, fy) = (x - xi as f64, y - yi as f64);
+            // (A cast to itself on 32-bit targets, where SampleIndex is usize.)
+            #[allow(clippy::unnecessary_cast)]
             let (x0, y0) = (xi as usize, yi as usize);
             let i = y0 * self.stride + x0;
             let j = i + self.stride;

@@ -355,6 +355,11 @@ pub struct Thresholder {
     nmax: Vec<u8>,
     wmax: Vec<u8>,
     scratch: Vec<u8>,
+    /// [`tile_extremes_folded`]'s two levels of pairs (armv7's tile loop).
+    #[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+    fold_a: Vec<u8>,
+    #[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+    fold_b: Vec<u8>,
 }
 
 /// `out` = the extreme (`op`: min or max) of `src` over each tile's 3x3 neighbourhood, for a
@@ -450,6 +455,13 @@ impl Thresholder {
             let y1 = (y0 + ts).min(h);
             column_extremes(img, y0..y1, &mut self.colmin, &mut self.colmax);
             let row = tyi * tx..(tyi + 1) * tx;
+            #[cfg(target_arch = "arm")]
+            if ts == 8 {
+                let (a, b) = (&mut self.fold_a, &mut self.fold_b);
+                tile_extremes_folded(&self.colmin, &mut self.tmin[row.clone()], a, b, u8::min);
+                tile_extremes_folded(&self.colmax, &mut self.tmax[row], a, b, u8::max);
+                continue;
+            }
             tile_extremes(&self.colmin, &mut self.tmin[row.clone()], ts, u8::min, 255);
             tile_extremes(&self.colmax, &mut self.tmax[row], ts, u8::max, 0);
         }
@@ -609,6 +621,42 @@ fn tile_extremes(cols: &[u8], out: &mut [u8], ts: usize, op: fn(u8, u8) -> u8, i
     }
 }
 
+/// [`tile_extremes`] for 8 px tiles as three levels of pairs (`a` and `b` hold the first
+/// two; they grow to the widest row once): each level one loop of `op(v[2i], v[2i + 1])`,
+/// which armv7's NEON does 16 pairs an instruction (a de-interleaving load and one `vmin` or
+/// `vmax`). That target's only: x86_64 does not vectorise these loops, and its fixed-width
+/// loop is cheaper there. Counted under qemu (`scripts/pi-instructions.sh --target armv7`),
+/// the fixed-width loop took about 28 instructions a tile and side on armv7. Same values as
+/// [`tile_extremes`] (tested on every target).
+#[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+#[inline(always)]
+fn tile_extremes_folded<F: Fn(u8, u8) -> u8 + Copy>(
+    cols: &[u8],
+    out: &mut [u8],
+    a: &mut Vec<u8>,
+    b: &mut Vec<u8>,
+    op: F,
+) {
+    let full = (cols.len() / 8).min(out.len());
+    if a.len() < 4 * full {
+        a.resize(4 * full, 0);
+        b.resize(2 * full, 0);
+    }
+    let (a, b) = (&mut a[..4 * full], &mut b[..2 * full]);
+    for (o, p) in a.iter_mut().zip(cols[..8 * full].chunks_exact(2)) {
+        *o = op(p[0], p[1]);
+    }
+    for (o, p) in b.iter_mut().zip(a.chunks_exact(2)) {
+        *o = op(p[0], p[1]);
+    }
+    for (o, p) in out[..full].iter_mut().zip(b.chunks_exact(2)) {
+        *o = op(p[0], p[1]);
+    }
+    if let (Some(t), Some((&first, rest))) = (out.get_mut(full), cols[8 * full..].split_first()) {
+        *t = rest.iter().fold(first, |m, &v| op(m, v));
+    }
+}
+
 /// Expands one row of tile thresholds to one threshold per pixel (`row`'s length is the
 /// width; the last tile may be narrower).
 #[inline(always)]
@@ -719,7 +767,11 @@ mod tests {
                 let mut fast = vec![0u8; tiles];
                 tile_extremes(&cols, &mut fast, 8, op, init);
                 let slow: Vec<u8> = cols.chunks(8).map(|c| c.iter().copied().fold(init, op)).collect();
-                prop_assert_eq!(fast, slow);
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                let mut folded = vec![0u8; tiles];
+                tile_extremes_folded(&cols, &mut folded, &mut a, &mut b, op);
+                prop_assert_eq!(&fast, &slow);
+                prop_assert_eq!(&folded, &slow);
             }
             let mut row = vec![0u8; cols.len()];
             expand_tiles(&cols[..tiles], &mut row, 8);
