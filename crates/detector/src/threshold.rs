@@ -355,10 +355,16 @@ pub struct Thresholder {
     nmax: Vec<u8>,
     wmax: Vec<u8>,
     scratch: Vec<u8>,
-    /// [`tile_extremes_folded`]'s two levels of pairs (armv7's tile loop).
-    #[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+    /// [`tile_extremes_folded`]'s two levels of pairs (the ARM targets' tile loop).
+    #[cfg_attr(
+        not(any(target_arch = "arm", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fold_a: Vec<u8>,
-    #[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+    #[cfg_attr(
+        not(any(target_arch = "arm", target_arch = "aarch64")),
+        allow(dead_code)
+    )]
     fold_b: Vec<u8>,
 }
 
@@ -455,7 +461,7 @@ impl Thresholder {
             let y1 = (y0 + ts).min(h);
             column_extremes(img, y0..y1, &mut self.colmin, &mut self.colmax);
             let row = tyi * tx..(tyi + 1) * tx;
-            #[cfg(target_arch = "arm")]
+            #[cfg(any(target_arch = "arm", target_arch = "aarch64"))]
             if ts == 8 {
                 let (a, b) = (&mut self.fold_a, &mut self.fold_b);
                 tile_extremes_folded(&self.colmin, &mut self.tmin[row.clone()], a, b, u8::min);
@@ -623,12 +629,16 @@ fn tile_extremes(cols: &[u8], out: &mut [u8], ts: usize, op: fn(u8, u8) -> u8, i
 
 /// [`tile_extremes`] for 8 px tiles as three levels of pairs (`a` and `b` hold the first
 /// two; they grow to the widest row once): each level one loop of `op(v[2i], v[2i + 1])`,
-/// which armv7's NEON does 16 pairs an instruction (a de-interleaving load and one `vmin` or
-/// `vmax`). That target's only: x86_64 does not vectorise these loops, and its fixed-width
-/// loop is cheaper there. Counted under qemu (`scripts/pi-instructions.sh --target armv7`),
-/// the fixed-width loop took about 28 instructions a tile and side on armv7. Same values as
-/// [`tile_extremes`] (tested on every target).
-#[cfg_attr(not(target_arch = "arm"), allow(dead_code))]
+/// which NEON does 16 pairs an instruction (a de-interleaving load and one `vmin` or `vmax`).
+/// The ARM targets' only: x86_64 does not vectorise these loops, and its fixed-width loop is
+/// cheaper there. Counted under qemu (`scripts/pi-instructions.sh`, 48 eval-dev frames), it
+/// took the threshold stage from 1,384 to 1,173 thousand instructions a frame on armv7 (the
+/// fixed-width loop: about 28 instructions a tile and side there) and from 945 to 809 on
+/// aarch64. Same values as [`tile_extremes`] (tested on every target).
+#[cfg_attr(
+    not(any(target_arch = "arm", target_arch = "aarch64")),
+    allow(dead_code)
+)]
 #[inline(always)]
 fn tile_extremes_folded<F: Fn(u8, u8) -> u8 + Copy>(
     cols: &[u8],
