@@ -498,42 +498,20 @@ impl Thresholder {
             ty,
             u8::max,
         );
-        let (mut sum, mut n) = (0u64, 0u64);
-        let mc = cfg.min_contrast.max(1);
-        for ((((t, v), &mn), &mx), &wide) in self
-            .thr
-            .iter_mut()
-            .zip(self.valid.iter_mut())
-            .zip(&self.nmin)
-            .zip(&self.nmax)
-            .zip(&self.wmax)
-        {
-            // Contrast, absolute and relative to the local paper level: no marker circle is
-            // fainter than a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`), while
-            // sensor noise inside a large dark area is, and must not punch holes in it.
-            if mx - mn >= mc && 4 * u16::from(mx - mn) >= u16::from(wide) {
-                let th = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
-                *t = th;
-                *v = true;
-                sum += u64::from(th);
-                n += 1;
-            }
-        }
+        let (sum, n) = measure_tiles(
+            &mut self.thr,
+            &mut self.valid,
+            &self.nmin,
+            &self.nmax,
+            &self.wmax,
+            cfg.min_contrast.max(1),
+        );
 
         // 3. Flat tiles inherit from measured neighbours: a forward sweep (from the left and
         //    above), then a backward one (from the right and below).
         self.measured.clone_from(&self.valid);
         fill_flat_tiles(&mut self.thr, &mut self.valid, tx, ty);
-        // A flat tile holds no edge: it is wholly dark (the inside of a large circle) or
-        // wholly bright, by where its level lies against the inherited threshold. Texture
-        // too faint to threshold so stays out of the labelling instead of splitting into
-        // thousands of specks.
-        for i in 0..tx * ty {
-            if !self.measured[i] {
-                let mid = (u16::from(self.nmin[i]) + u16::from(self.nmax[i])) / 2;
-                self.thr[i] = if mid < u16::from(self.thr[i]) { 255 } else { 0 };
-            }
-        }
+        settle_flat_tiles(&mut self.thr, &self.measured, &self.nmin, &self.nmax);
 
         // 4. Compare every pixel with its tile's threshold.
         self.thr_row.resize(w, 0);
@@ -548,8 +526,66 @@ impl Thresholder {
     }
 }
 
-/// Lanes of [`column_extremes`]' strips: two SSE2 or NEON registers of bytes.
-const STRIP: usize = 32;
+/// Step 2 of the adaptive threshold: each tile whose 3x3-tile neighbourhood has contrast
+/// (`nmax - nmin` at least `mc`, and at least a quarter of the 5x5-tile maximum `wmax`) gets
+/// the midpoint threshold and `valid`; the others get 0 and stay invalid. Returns the sum and
+/// the count of the thresholds set.
+///
+/// Contrast, absolute and relative to the local paper level: no marker circle is fainter than
+/// a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`), while sensor noise inside a
+/// large dark area is, and must not punch holes in it.
+///
+/// Branch-free, so that the compiler vectorises it (the loop with a branch per tile took
+/// about 41 instructions a tile on x86_64, callgrind on 8 eval-dev frames); the same values
+/// as the branching form (tested).
+fn measure_tiles(
+    thr: &mut [u8],
+    valid: &mut [bool],
+    nmin: &[u8],
+    nmax: &[u8],
+    wmax: &[u8],
+    mc: u8,
+) -> (u64, u64) {
+    for ((((t, v), &mn), &mx), &wide) in thr
+        .iter_mut()
+        .zip(valid.iter_mut())
+        .zip(nmin)
+        .zip(nmax)
+        .zip(wmax)
+    {
+        // nmax >= nmin: the maximum and minimum over the same tiles.
+        let d = mx.wrapping_sub(mn);
+        // `&`, not `&&`: both sides are cheap, and a branch would stop the vectorisation.
+        let ok = (d >= mc) & (4 * u16::from(d) >= u16::from(wide));
+        // At most 255 where `ok` (mx > mn then).
+        let th = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
+        *t = if ok { th } else { 0 };
+        *v = ok;
+    }
+    // Thresholds of unmeasured tiles are 0, so the sum over all is the sum over the measured.
+    let sum: u32 = thr.iter().map(|&t| u32::from(t)).sum();
+    let n: u32 = valid.iter().map(|&v| u32::from(v)).sum();
+    (u64::from(sum), u64::from(n))
+}
+
+/// The end of step 3: a flat tile (not `measured`) holds no edge, so it is wholly dark (the
+/// inside of a large circle: threshold 255) or wholly bright (0), by where its level (the
+/// midpoint of `nmin` and `nmax`) lies against the threshold it inherited. Texture too faint
+/// to threshold so stays out of the labelling instead of splitting into thousands of specks.
+/// Branch-free, as [`measure_tiles`].
+fn settle_flat_tiles(thr: &mut [u8], measured: &[bool], nmin: &[u8], nmax: &[u8]) {
+    for (((t, &m), &mn), &mx) in thr.iter_mut().zip(measured).zip(nmin).zip(nmax) {
+        let mid = (u16::from(mn) + u16::from(mx)) / 2;
+        let flat = if mid < u16::from(*t) { 255 } else { 0 };
+        *t = if m { *t } else { flat };
+    }
+}
+
+/// Lanes of [`column_extremes`]' strips: four SSE2 or NEON registers of bytes, so eight hold
+/// a strip's minima and maxima (32 lanes, two registers each: 186 thousand instructions a
+/// frame in this loop on x86_64 against 133, callgrind on 8 eval-dev frames; armv7's
+/// threshold stage 1,173 against 908 under qemu, 48 frames).
+const STRIP: usize = 64;
 
 /// `colmin[x]` and `colmax[x]`: the darkest and brightest level of column `x` over `rows`
 /// of `img` (at least one row).
@@ -754,6 +790,71 @@ mod tests {
         ) {
             let thr: Vec<u8> = px.iter().zip(&offsets).map(|(&p, &o)| (i16::from(p) + o).clamp(0, 255) as u8).collect();
             prop_assert_eq!(pack64_portable(&px, &thr), pack_word_scalar(&px, &thr));
+        }
+    }
+
+    /// Steps 2 and 3's tile loops as first written (a branch per tile), the reference for
+    /// [`measure_tiles`] and [`settle_flat_tiles`].
+    fn measure_and_settle_reference(
+        nmin: &[u8],
+        nmax: &[u8],
+        wmax: &[u8],
+        inherited: &[u8],
+        mc: u8,
+    ) -> (Vec<u8>, Vec<bool>, u64, u64) {
+        let mut thr = vec![0u8; nmin.len()];
+        let mut valid = vec![false; nmin.len()];
+        let (mut sum, mut n) = (0u64, 0u64);
+        for i in 0..nmin.len() {
+            let (mn, mx, wide) = (nmin[i], nmax[i], wmax[i]);
+            if mx - mn >= mc && 4 * u16::from(mx - mn) >= u16::from(wide) {
+                let th = ((u16::from(mn) + u16::from(mx)) / 2 + 1) as u8;
+                thr[i] = th;
+                valid[i] = true;
+                sum += u64::from(th);
+                n += 1;
+            }
+        }
+        let mut settled = thr.clone();
+        for i in 0..nmin.len() {
+            if !valid[i] {
+                let mid = (u16::from(nmin[i]) + u16::from(nmax[i])) / 2;
+                settled[i] = if mid < u16::from(inherited[i]) {
+                    255
+                } else {
+                    0
+                };
+            }
+        }
+        (settled, valid, sum, n)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
+        #[test]
+        fn branch_free_tile_loops_equal_the_branching_ones(
+            tiles in proptest::collection::vec((any::<u8>(), any::<u8>(), any::<u8>(), any::<u8>()), 0..200),
+            mc in 1u8..=255,
+        ) {
+            // nmin <= nmax <= wmax, as the 3x3 and 5x5 extremes are.
+            let nmin: Vec<u8> = tiles.iter().map(|t| t.0.min(t.1)).collect();
+            let nmax: Vec<u8> = tiles.iter().map(|t| t.0.max(t.1)).collect();
+            let wmax: Vec<u8> = tiles.iter().zip(&nmax).map(|(t, &mx)| mx.max(t.2)).collect();
+            let inherited: Vec<u8> = tiles.iter().map(|t| t.3).collect();
+            let (want_thr, want_valid, want_sum, want_n) = measure_and_settle_reference(&nmin, &nmax, &wmax, &inherited, mc);
+            let mut thr = vec![7u8; tiles.len()];
+            let mut valid = vec![true; tiles.len()];
+            let (sum, n) = measure_tiles(&mut thr, &mut valid, &nmin, &nmax, &wmax, mc);
+            prop_assert_eq!((sum, n), (want_sum, want_n));
+            prop_assert_eq!(&valid, &want_valid);
+            // What fill_flat_tiles leaves in the unmeasured tiles, then settled.
+            for (t, (&v, &inh)) in thr.iter_mut().zip(valid.iter().zip(&inherited)) {
+                if !v {
+                    *t = inh;
+                }
+            }
+            settle_flat_tiles(&mut thr, &valid, &nmin, &nmax);
+            prop_assert_eq!(thr, want_thr);
         }
     }
 
