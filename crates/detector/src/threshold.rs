@@ -727,7 +727,7 @@ fn expand_tiles(tiles: &[u8], row: &mut [u8], ts: usize) {
 /// known neighbours: a forward sweep from the left and above, then a backward sweep from the
 /// right and below, so a flat region takes the threshold of the textured tiles around it.
 fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
-    let mut inherit = |i: usize, neighbours: [Option<usize>; 2]| {
+    let mut inherit = |valid: &mut [bool], i: usize, neighbours: [Option<usize>; 2]| {
         if valid[i] {
             return;
         }
@@ -743,16 +743,34 @@ fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
             valid[i] = true;
         }
     };
+    // A row whose tiles are all known has nothing to inherit: it is skipped whole (a
+    // branch-free check the compiler vectorises). After the forward sweep that is most rows.
+    let known = |valid: &[bool], tyi: usize| {
+        valid[tyi * tx..(tyi + 1) * tx]
+            .iter()
+            .fold(true, |all, &v| all & v)
+    };
     for tyi in 0..ty {
+        if known(valid, tyi) {
+            continue;
+        }
         for txi in 0..tx {
             let i = tyi * tx + txi;
-            inherit(i, [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)]);
+            inherit(
+                valid,
+                i,
+                [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)],
+            );
         }
     }
     for tyi in (0..ty).rev() {
+        if known(valid, tyi) {
+            continue;
+        }
         for txi in (0..tx).rev() {
             let i = tyi * tx + txi;
             inherit(
+                valid,
                 i,
                 [
                     (txi + 1 < tx).then(|| i + 1),
@@ -855,6 +873,74 @@ mod tests {
             }
             settle_flat_tiles(&mut thr, &valid, &nmin, &nmax);
             prop_assert_eq!(thr, want_thr);
+        }
+    }
+
+    /// `fill_flat_tiles` as first written (every tile visited in both sweeps).
+    fn fill_flat_tiles_reference(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
+        let mut inherit = |i: usize, neighbours: [Option<usize>; 2]| {
+            if valid[i] {
+                return;
+            }
+            let (mut s, mut c) = (0u16, 0u16);
+            for n in neighbours.into_iter().flatten() {
+                if valid[n] {
+                    s += u16::from(thr[n]);
+                    c += 1;
+                }
+            }
+            if let Some(t) = s.checked_div(c) {
+                thr[i] = t as u8;
+                valid[i] = true;
+            }
+        };
+        for tyi in 0..ty {
+            for txi in 0..tx {
+                let i = tyi * tx + txi;
+                inherit(i, [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)]);
+            }
+        }
+        for tyi in (0..ty).rev() {
+            for txi in (0..tx).rev() {
+                let i = tyi * tx + txi;
+                inherit(
+                    i,
+                    [
+                        (txi + 1 < tx).then(|| i + 1),
+                        (tyi + 1 < ty).then(|| i + tx),
+                    ],
+                );
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, rng_seed: proptest::test_runner::RngSeed::Fixed(13), ..ProptestConfig::default() })]
+        #[test]
+        fn filling_flat_tiles_skips_known_rows_without_changing_a_tile(
+            tx in 1usize..12,
+            ty in 1usize..10,
+            // How often a tile is known: none, few, most, all.
+            density in prop_oneof![Just(0u8), Just(20), Just(200), Just(255)],
+            seed in any::<u64>(),
+        ) {
+            let mut state = seed | 1;
+            let mut next = move || { state ^= state << 13; state ^= state >> 7; state ^= state << 17; state };
+            let n = tx * ty;
+            let mut valid: Vec<bool> = (0..n).map(|_| (next() % 256) < u64::from(density) || density == 255).collect();
+            // Whole known rows now and then, as most rows of a frame are.
+            for tyi in 0..ty {
+                if next() % 3 == 0 {
+                    valid[tyi * tx..(tyi + 1) * tx].fill(true);
+                }
+            }
+            let thr: Vec<u8> = (0..n).map(|_| next() as u8).collect();
+            let (mut t1, mut v1) = (thr.clone(), valid.clone());
+            let (mut t2, mut v2) = (thr, valid);
+            fill_flat_tiles(&mut t1, &mut v1, tx, ty);
+            fill_flat_tiles_reference(&mut t2, &mut v2, tx, ty);
+            prop_assert_eq!(t1, t2);
+            prop_assert_eq!(v1, v2);
         }
     }
 
