@@ -29,18 +29,30 @@ use crate::threshold::BitImage;
 /// Pixels outside a row count as clear.
 #[inline(always)]
 fn horizontal<const AND: bool>(src: &[u64], out: &mut [u64], words: usize, last_mask: u64) {
+    // Bit x of `l` holds pixel x-1, bit x of `r` pixel x+1.
+    let step = |prev: u64, w: u64, next: u64| {
+        let l = (w << 1) | (prev >> 63);
+        let r = (w >> 1) | (next << 63);
+        if AND {
+            l & w & r
+        } else {
+            l | w | r
+        }
+    };
     for (row, out) in src.chunks_exact(words).zip(out.chunks_exact_mut(words)) {
+        // Every word but the last has a next one: zipped slices, so no index is checked
+        // (indexing `row[k + 1]` left the checks in, and their cost moved with unrelated
+        // changes elsewhere in the crate: 223 against 255 thousand instructions a frame).
+        let (Some((last_out, outs)), Some((&last, _))) = (out.split_last_mut(), row.split_last())
+        else {
+            continue;
+        };
         let mut prev = 0u64;
-        for k in 0..words {
-            let w = row[k];
-            let next = if k + 1 < words { row[k + 1] } else { 0 };
-            // Bit x of `l` holds pixel x-1, bit x of `r` pixel x+1.
-            let l = (w << 1) | (prev >> 63);
-            let r = (w >> 1) | (next << 63);
-            out[k] = if AND { l & w & r } else { l | w | r };
+        for ((o, &w), &next) in outs.iter_mut().zip(row).zip(&row[1..]) {
+            *o = step(prev, w, next);
             prev = w;
         }
-        out[words - 1] &= last_mask;
+        *last_out = step(prev, last, 0) & last_mask;
     }
 }
 

@@ -179,45 +179,56 @@ pub fn pack_less_than_scalar(row: &[u8], thr: &[u8], out: &mut [u64]) {
 /// Full words go through a vector kernel where the target has one (SSE2 on x86_64, NEON on
 /// aarch64: both are part of the baseline, so no run-time detection is needed), and through
 /// [`pack64_portable`], which the compiler vectorises, on other targets (armv7, whose NEON
-/// intrinsics are not stable Rust); the tail uses [`pack_less_than_scalar`]. The kernels are
-/// bit-exact with the scalar reference (tested). Measured on the eval frames (640x480,
+/// intrinsics are not stable Rust); the tail goes through the same kernel, padded. Words of
+/// `out` past the row are cleared. The kernels are bit-exact with the scalar reference
+/// ([`pack_less_than_scalar`], tested). Measured on the eval frames (640x480,
 /// x86_64): the scalar loop took about 100 us a frame, which is why this kernel exists.
 #[inline]
 pub fn pack_less_than(row: &[u8], thr: &[u8], out: &mut [u64]) {
     let n = row.len().min(thr.len());
     let full = (n / 64).min(out.len());
+    for ((w, p), t) in out[..full]
+        .iter_mut()
+        .zip(row.chunks_exact(64))
+        .zip(thr.chunks_exact(64))
+    {
+        if let (Ok(p), Ok(t)) = (p.try_into(), t.try_into()) {
+            *w = pack64(p, t);
+        }
+    }
+    if let Some((last, past)) = out[full..].split_first_mut() {
+        // The row's last pixels, padded to a whole word with a threshold of 0 (no bit set
+        // past the width) and packed by the vector kernel: the scalar loop took up to 63
+        // pixels a row at several instructions each, a third of the tracked path's threshold
+        // (its windows are no multiple of 64 wide: 176 thousand instructions a frame,
+        // callgrind on eval-dev's sequence).
+        let m = n - full * 64;
+        let (mut p, mut t) = ([0u8; 64], [0u8; 64]);
+        p[..m].copy_from_slice(&row[full * 64..n]);
+        t[..m].copy_from_slice(&thr[full * 64..n]);
+        *last = pack64(&p, &t);
+        past.fill(0);
+    }
+}
+
+/// 64 pixels of `p < t` as a bit mask, by the target's kernel.
+#[inline(always)]
+fn pack64(p: &[u8; 64], t: &[u8; 64]) -> u64 {
     #[cfg(target_arch = "x86_64")]
     {
         // SAFETY: SSE2 is part of the x86_64 baseline; `pack64_sse2` reads exactly 64 bytes
-        // from each pointer, and `k * 64 + 64 <= n` holds for every `k < full`.
-        unsafe {
-            for (k, w) in out.iter_mut().enumerate().take(full) {
-                *w = pack64_sse2(row.as_ptr().add(k * 64), thr.as_ptr().add(k * 64));
-            }
-        }
+        // from each pointer, which both arrays hold.
+        unsafe { pack64_sse2(p.as_ptr(), t.as_ptr()) }
     }
     #[cfg(target_arch = "aarch64")]
     {
         // SAFETY: NEON is part of the aarch64 baseline; `pack64_neon` reads exactly 64 bytes
-        // from each pointer, and `k * 64 + 64 <= n` holds for every `k < full`.
-        unsafe {
-            for (k, w) in out.iter_mut().enumerate().take(full) {
-                *w = pack64_neon(row.as_ptr().add(k * 64), thr.as_ptr().add(k * 64));
-            }
-        }
+        // from each pointer, which both arrays hold.
+        unsafe { pack64_neon(p.as_ptr(), t.as_ptr()) }
     }
     #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
     {
-        for ((w, p), t) in out[..full]
-            .iter_mut()
-            .zip(row.chunks_exact(64))
-            .zip(thr.chunks_exact(64))
-        {
-            *w = pack64_portable(p, t);
-        }
-    }
-    if full < out.len() {
-        pack_less_than_scalar(&row[full * 64..n], &thr[full * 64..n], &mut out[full..]);
+        pack64_portable(p, t)
     }
 }
 
@@ -255,10 +266,7 @@ const BIT_OF_BYTE: [u8; 64] = {
 /// assert_eq!(pack64_portable(&p, &t), 1 | 1 << 9 | 1 << 63);
 /// ```
 #[inline]
-pub fn pack64_portable(p: &[u8], t: &[u8]) -> u64 {
-    let (Ok(p), Ok(t)) = (<&[u8; 64]>::try_from(p), <&[u8; 64]>::try_from(t)) else {
-        return pack_word_scalar(p, t);
-    };
+pub fn pack64_portable(p: &[u8; 64], t: &[u8; 64]) -> u64 {
     let mut m = [0u8; 64];
     for i in 0..64 {
         m[i] = if p[i] < t[i] { BIT_OF_BYTE[i] } else { 0 };
@@ -604,24 +612,19 @@ fn column_extremes(
     let w = img.width();
     let strips = w / STRIP;
     for k in 0..strips {
-        let cols = k * STRIP..(k + 1) * STRIP;
-        let mut mn = [u8::MAX; STRIP];
-        let mut mx = [0u8; STRIP];
-        for y in rows.clone() {
-            let r: &[u8; STRIP] = match img.row(y)[cols.clone()].try_into() {
-                Ok(r) => r,
-                Err(_) => continue, // never: the range is STRIP columns long
-            };
-            for i in 0..STRIP {
-                mn[i] = mn[i].min(r[i]);
-                mx[i] = mx[i].max(r[i]);
-            }
-        }
-        colmin[cols.clone()].copy_from_slice(&mn);
-        colmax[cols].copy_from_slice(&mx);
+        strip_extremes::<STRIP>(img, rows.clone(), k * STRIP, colmin, colmax);
     }
-    // The columns past the last whole strip.
-    let rest = strips * STRIP..w;
+    // A half strip where one fits: a tracked window's width is no multiple of 64, and the
+    // per-column loop below costs more than a strip (without it, the tracked path's
+    // threshold took 505 thousand instructions a frame against 489 with 32-column strips,
+    // callgrind on eval-dev's sequence).
+    let mut done = strips * STRIP;
+    if w - done >= STRIP / 2 {
+        strip_extremes::<{ STRIP / 2 }>(img, rows.clone(), done, colmin, colmax);
+        done += STRIP / 2;
+    }
+    // The columns past the last strip.
+    let rest = done..w;
     colmin[rest.clone()].fill(u8::MAX);
     colmax[rest.clone()].fill(0);
     for y in rows {
@@ -635,6 +638,33 @@ fn column_extremes(
             *mx = (*mx).max(p);
         }
     }
+}
+
+/// [`column_extremes`] of the `N` columns from `x0` (which must lie inside the image): the
+/// running extremes in registers down the rows, stored once.
+#[inline(always)]
+fn strip_extremes<const N: usize>(
+    img: &GrayView<'_>,
+    rows: std::ops::Range<usize>,
+    x0: usize,
+    colmin: &mut [u8],
+    colmax: &mut [u8],
+) {
+    let cols = x0..x0 + N;
+    let mut mn = [u8::MAX; N];
+    let mut mx = [0u8; N];
+    for y in rows {
+        let r: &[u8; N] = match img.row(y)[cols.clone()].try_into() {
+            Ok(r) => r,
+            Err(_) => continue, // never: the range is N columns long
+        };
+        for i in 0..N {
+            mn[i] = mn[i].min(r[i]);
+            mx[i] = mx[i].max(r[i]);
+        }
+    }
+    colmin[cols.clone()].copy_from_slice(&mn);
+    colmax[cols].copy_from_slice(&mx);
 }
 
 /// `out[t]` = the extreme (`op`, starting from `init`) of the `ts` columns of tile `t` in
@@ -792,11 +822,13 @@ mod tests {
         fn vector_kernel_is_bit_exact(row in proptest::collection::vec(any::<u8>(), 0..400), seed in any::<u8>()) {
             let thr: Vec<u8> = row.iter().enumerate().map(|(i, _)| seed.wrapping_add((i * 37) as u8)).collect();
             let words = row.len().div_ceil(64);
-            let mut a = vec![0u64; words];
+            // One word more than the row needs, and every word dirty: all are written.
+            let mut a = vec![u64::MAX; words + 1];
             let mut b = vec![0u64; words];
             pack_less_than(&row, &thr, &mut a);
             pack_less_than_scalar(&row, &thr, &mut b);
-            prop_assert_eq!(a, b);
+            prop_assert_eq!(a[words], 0);
+            prop_assert_eq!(&a[..words], &b[..]);
         }
 
         /// The portable kernel (armv7's), checked on every target: thresholds at, one above
@@ -807,7 +839,10 @@ mod tests {
             offsets in proptest::collection::vec(prop_oneof![Just(0i16), Just(1), Just(-1), -255i16..=255], 64),
         ) {
             let thr: Vec<u8> = px.iter().zip(&offsets).map(|(&p, &o)| (i16::from(p) + o).clamp(0, 255) as u8).collect();
-            prop_assert_eq!(pack64_portable(&px, &thr), pack_word_scalar(&px, &thr));
+            let (Ok(p), Ok(t)) = (<&[u8; 64]>::try_from(&px[..]), <&[u8; 64]>::try_from(&thr[..])) else {
+                panic!("64 pixels drawn");
+            };
+            prop_assert_eq!(pack64_portable(p, t), pack_word_scalar(&px, &thr));
         }
     }
 
