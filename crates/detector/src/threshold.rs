@@ -251,10 +251,11 @@ const BIT_OF_BYTE: [u8; 64] = {
 /// multiplication into the top byte.
 ///
 /// This is armv7's kernel (with `+neon`: NEON compares and masks 16 lanes an instruction):
-/// counted under qemu (`scripts/pi-instructions.sh --target armv7`), the threshold stage took
-/// 4,633 thousand instructions a frame with [`pack_less_than_scalar`] there, which LLVM
-/// vectorises two pixels at a time (about 11 instructions a pixel), and about 1.1 a pixel
-/// with this one (scalar elsewhere, bit-exact: tested on every target).
+/// counted under qemu (`scripts/pi-instructions.sh --target armv7`, 48 eval-dev frames), the
+/// threshold stage took 4,633 thousand instructions a frame with [`pack_less_than_scalar`]
+/// there, which LLVM vectorises two pixels at a time (about 11 instructions a pixel), and
+/// 1,384 with this one (380 thousand in the packing, about 1.2 a pixel with the call). It is
+/// bit-exact with the scalar reference, tested on every target.
 ///
 /// ```
 /// # use follower_detector::threshold::pack64_portable;
