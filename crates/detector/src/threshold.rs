@@ -572,9 +572,16 @@ fn measure_tiles(
         *v = ok;
     }
     // Thresholds of unmeasured tiles are 0, so the sum over all is the sum over the measured.
-    let sum: u32 = thr.iter().map(|&t| u32::from(t)).sum();
-    let n: u32 = valid.iter().map(|&v| u32::from(v)).sum();
-    (u64::from(sum), u64::from(n))
+    // u32 lanes (u64 ones cost 15 thousand instructions a frame more), in chunks that cannot
+    // overflow them: 2^24 tiles of at most 255.
+    const CHUNK: usize = 1 << 24;
+    let sum = thr.chunks(CHUNK).fold(0u64, |s, c| {
+        s + u64::from(c.iter().map(|&t| u32::from(t)).sum::<u32>())
+    });
+    let n = valid.chunks(CHUNK).fold(0u64, |s, c| {
+        s + u64::from(c.iter().map(|&v| u32::from(v)).sum::<u32>())
+    });
+    (sum, n)
 }
 
 /// The end of step 3: a flat tile (not `measured`) holds no edge, so it is wholly dark (the
