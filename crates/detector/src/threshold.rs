@@ -477,6 +477,12 @@ impl Thresholder {
                 tile_extremes_folded(&self.colmax, &mut self.tmax[row], a, b, u8::max);
                 continue;
             }
+            #[cfg(target_arch = "x86_64")]
+            if ts == 8 {
+                tile_extremes8_sse2::<false>(&self.colmin, &mut self.tmin[row.clone()]);
+                tile_extremes8_sse2::<true>(&self.colmax, &mut self.tmax[row]);
+                continue;
+            }
             tile_extremes(&self.colmin, &mut self.tmin[row.clone()], ts, u8::min, 255);
             tile_extremes(&self.colmax, &mut self.tmax[row], ts, u8::max, 0);
         }
@@ -698,6 +704,58 @@ fn tile_extremes(cols: &[u8], out: &mut [u8], ts: usize, op: fn(u8, u8) -> u8, i
         for (t, c) in out.iter_mut().zip(cols.chunks(ts)) {
             *t = c.iter().copied().fold(init, op);
         }
+    }
+}
+
+/// [`tile_extremes`] for 8 px tiles on x86_64 (`MAX`: maxima, else minima), 16 tiles at a
+/// time in SSE2: each 16 bytes (two tiles) folded onto their first byte of each 8 by three
+/// shift-and-extreme steps, then 8 such registers packed into one of 16 tile extremes. The
+/// tiles past the last group of 16 take [`tile_extremes`]. The fixed-width loop took about 13
+/// instructions a tile and side (callgrind, 8 eval-dev frames); same values (tested).
+#[cfg(target_arch = "x86_64")]
+fn tile_extremes8_sse2<const MAX: bool>(cols: &[u8], out: &mut [u8]) {
+    use std::arch::x86_64::*;
+    let mut groups = 0;
+    for (src, dst) in cols.chunks_exact(128).zip(out.chunks_exact_mut(16)) {
+        // SAFETY: SSE2 is part of the x86_64 baseline. Load i reads bytes 16 i to 16 i + 15
+        // of the 128-byte chunk `src` (i < 8), the store the 16 bytes of the 16-byte chunk
+        // `dst`; unaligned loads and stores are allowed.
+        unsafe {
+            let op = |a: __m128i, b: __m128i| {
+                if MAX {
+                    _mm_max_epu8(a, b)
+                } else {
+                    _mm_min_epu8(a, b)
+                }
+            };
+            // Byte 0 and byte 8 of the result: the extreme of bytes 0-7 and of 8-15. The
+            // shifts fill with zeros, which only reach the bytes that are dropped.
+            let fold = |i: usize| {
+                let x = _mm_loadu_si128(src.as_ptr().add(16 * i) as *const __m128i);
+                let x = op(x, _mm_srli_epi16(x, 8));
+                let x = op(x, _mm_srli_epi32(x, 16));
+                let x = op(x, _mm_srli_epi64(x, 32));
+                _mm_and_si128(x, _mm_set1_epi64x(0xFF))
+            };
+            // Each u64 lane holds one tile's extreme (at most 255): two signed 32-bit packs
+            // make 16-bit lanes of 8 tiles, an unsigned 16-bit pack bytes of 16.
+            let lo = _mm_packs_epi32(
+                _mm_packs_epi32(fold(0), fold(1)),
+                _mm_packs_epi32(fold(2), fold(3)),
+            );
+            let hi = _mm_packs_epi32(
+                _mm_packs_epi32(fold(4), fold(5)),
+                _mm_packs_epi32(fold(6), fold(7)),
+            );
+            _mm_storeu_si128(dst.as_mut_ptr() as *mut __m128i, _mm_packus_epi16(lo, hi));
+        }
+        groups += 1;
+    }
+    let done = 16 * groups;
+    if MAX {
+        tile_extremes(&cols[8 * done..], &mut out[done..], 8, u8::max, 0);
+    } else {
+        tile_extremes(&cols[8 * done..], &mut out[done..], 8, u8::min, 255);
     }
 }
 
@@ -1001,7 +1059,7 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig { cases: 200, rng_seed: proptest::test_runner::RngSeed::Fixed(5), ..ProptestConfig::default() })]
         #[test]
-        fn fixed_width_tile_loops_match_the_general_ones(cols in proptest::collection::vec(any::<u8>(), 1..300)) {
+        fn fixed_width_tile_loops_match_the_general_ones(cols in proptest::collection::vec(any::<u8>(), 1..600)) {
             let tiles = cols.len().div_ceil(8);
             for (op, init) in [(u8::min as fn(u8, u8) -> u8, 255u8), (u8::max, 0)] {
                 let mut fast = vec![0u8; tiles];
@@ -1012,6 +1070,16 @@ mod tests {
                 tile_extremes_folded(&cols, &mut folded, &mut a, &mut b, op);
                 prop_assert_eq!(&fast, &slow);
                 prop_assert_eq!(&folded, &slow);
+                #[cfg(target_arch = "x86_64")]
+                {
+                    let mut sse2 = vec![0u8; tiles];
+                    if init == 0 {
+                        tile_extremes8_sse2::<true>(&cols, &mut sse2);
+                    } else {
+                        tile_extremes8_sse2::<false>(&cols, &mut sse2);
+                    }
+                    prop_assert_eq!(&sse2, &slow);
+                }
             }
             let mut row = vec![0u8; cols.len()];
             expand_tiles(&cols[..tiles], &mut row, 8);
