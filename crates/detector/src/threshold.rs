@@ -192,6 +192,8 @@ pub fn pack_less_than(row: &[u8], thr: &[u8], out: &mut [u64]) {
         .zip(row.chunks_exact(64))
         .zip(thr.chunks_exact(64))
     {
+        // (Always 64 bytes: `slice::as_chunks` would say so in the type, but it is newer
+        // than the workspace's minimum Rust, 1.85.)
         if let (Ok(p), Ok(t)) = (p.try_into(), t.try_into()) {
             *w = pack64(p, t);
         }
@@ -365,15 +367,9 @@ pub struct Thresholder {
     wmax: Vec<u8>,
     scratch: Vec<u8>,
     /// [`tile_extremes_folded`]'s two levels of pairs (the ARM targets' tile loop).
-    #[cfg_attr(
-        not(any(target_arch = "arm", target_arch = "aarch64")),
-        allow(dead_code)
-    )]
+    #[cfg(any(target_arch = "arm", target_arch = "aarch64"))]
     fold_a: Vec<u8>,
-    #[cfg_attr(
-        not(any(target_arch = "arm", target_arch = "aarch64")),
-        allow(dead_code)
-    )]
+    #[cfg(any(target_arch = "arm", target_arch = "aarch64"))]
     fold_b: Vec<u8>,
 }
 
@@ -550,9 +546,10 @@ impl Thresholder {
 /// a quarter of its paper (see `filter::MIN_RELATIVE_CONTRAST`), while sensor noise inside a
 /// large dark area is, and must not punch holes in it.
 ///
-/// Branch-free, so that the compiler vectorises it (the loop with a branch per tile took
-/// about 41 instructions a tile on x86_64, callgrind on 8 eval-dev frames); the same values
-/// as the branching form (tested).
+/// Branch-free, so that the compiler vectorises it: with a branch per tile, this loop, the
+/// flat tiles' loop ([`settle_flat_tiles`]) and the rest of `Thresholder::adaptive`'s own
+/// code took 198 thousand instructions a frame (41 a tile), and 55 thousand branch-free
+/// (x86_64, callgrind on 8 eval-dev frames). The same values as the branching form (tested).
 fn measure_tiles(
     thr: &mut [u8],
     valid: &mut [bool],
@@ -629,8 +626,8 @@ fn column_extremes(
         strip_extremes::<STRIP>(img, rows.clone(), k * STRIP, colmin, colmax);
     }
     // A half strip where one fits: a tracked window's width is no multiple of 64, and the
-    // per-column loop below costs more than a strip (without it, the tracked path's
-    // threshold took 505 thousand instructions a frame against 489 with 32-column strips,
+    // per-column loop below costs more than a strip (a small gain: the tracked path's
+    // threshold took 504.8 thousand instructions a frame without it, 503.1 with it,
     // callgrind on eval-dev's sequence).
     let mut done = strips * STRIP;
     if w - done >= STRIP / 2 {
@@ -823,22 +820,6 @@ fn expand_tiles(tiles: &[u8], row: &mut [u8], ts: usize) {
 /// known neighbours: a forward sweep from the left and above, then a backward sweep from the
 /// right and below, so a flat region takes the threshold of the textured tiles around it.
 fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
-    let mut inherit = |valid: &mut [bool], i: usize, neighbours: [Option<usize>; 2]| {
-        if valid[i] {
-            return;
-        }
-        let (mut s, mut c) = (0u16, 0u16);
-        for n in neighbours.into_iter().flatten() {
-            if valid[n] {
-                s += u16::from(thr[n]);
-                c += 1;
-            }
-        }
-        if let Some(t) = s.checked_div(c) {
-            thr[i] = t as u8;
-            valid[i] = true;
-        }
-    };
     // A row whose tiles are all known has nothing to inherit: it is skipped whole (a
     // branch-free check the compiler vectorises). After the forward sweep that is most rows.
     let known = |valid: &[bool], tyi: usize| {
@@ -853,6 +834,7 @@ fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
         for txi in 0..tx {
             let i = tyi * tx + txi;
             inherit(
+                thr,
                 valid,
                 i,
                 [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)],
@@ -866,6 +848,7 @@ fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
         for txi in (0..tx).rev() {
             let i = tyi * tx + txi;
             inherit(
+                thr,
                 valid,
                 i,
                 [
@@ -874,6 +857,26 @@ fn fill_flat_tiles(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
                 ],
             );
         }
+    }
+}
+
+/// One step of [`fill_flat_tiles`]' sweeps: tile `i`, if unknown, takes the mean threshold of
+/// its known `neighbours` (if any) and becomes known.
+#[inline(always)]
+fn inherit(thr: &mut [u8], valid: &mut [bool], i: usize, neighbours: [Option<usize>; 2]) {
+    if valid[i] {
+        return;
+    }
+    let (mut s, mut c) = (0u16, 0u16);
+    for n in neighbours.into_iter().flatten() {
+        if valid[n] {
+            s += u16::from(thr[n]);
+            c += 1;
+        }
+    }
+    if let Some(t) = s.checked_div(c) {
+        thr[i] = t as u8;
+        valid[i] = true;
     }
 }
 
@@ -977,40 +980,28 @@ mod tests {
         }
     }
 
-    /// `fill_flat_tiles` as first written (every tile visited in both sweeps).
+    /// `fill_flat_tiles` as first written: every tile visited in both sweeps, no row
+    /// skipped.
     fn fill_flat_tiles_reference(thr: &mut [u8], valid: &mut [bool], tx: usize, ty: usize) {
-        let mut inherit = |i: usize, neighbours: [Option<usize>; 2]| {
-            if valid[i] {
-                return;
-            }
-            let (mut s, mut c) = (0u16, 0u16);
-            for n in neighbours.into_iter().flatten() {
-                if valid[n] {
-                    s += u16::from(thr[n]);
-                    c += 1;
-                }
-            }
-            if let Some(t) = s.checked_div(c) {
-                thr[i] = t as u8;
-                valid[i] = true;
-            }
-        };
         for tyi in 0..ty {
             for txi in 0..tx {
                 let i = tyi * tx + txi;
-                inherit(i, [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)]);
+                inherit(
+                    thr,
+                    valid,
+                    i,
+                    [(txi > 0).then(|| i - 1), (tyi > 0).then(|| i - tx)],
+                );
             }
         }
         for tyi in (0..ty).rev() {
             for txi in (0..tx).rev() {
                 let i = tyi * tx + txi;
-                inherit(
-                    i,
-                    [
-                        (txi + 1 < tx).then(|| i + 1),
-                        (tyi + 1 < ty).then(|| i + tx),
-                    ],
-                );
+                let next = [
+                    (txi + 1 < tx).then(|| i + 1),
+                    (tyi + 1 < ty).then(|| i + tx),
+                ];
+                inherit(thr, valid, i, next);
             }
         }
     }
