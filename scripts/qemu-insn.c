@@ -9,7 +9,7 @@
  *
  *   gcc -shared -fPIC -O2 -o qemu-insn.so scripts/qemu-insn.c
  *   qemu-arm -plugin ./qemu-insn.so ./program
- *   qemu-arm -plugin ./qemu-insn.so,arg=blocks=FILE ./program
+ *   qemu-arm -plugin ./qemu-insn.so,blocks=FILE ./program
  *
  * The count is an inline add per translated block (the block's instruction count, added each
  * time the block runs), not atomic: exact for single-threaded guests such as `follower bench`.
